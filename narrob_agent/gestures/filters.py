@@ -1,0 +1,161 @@
+"""Smoothing and limits between the mapping and the robot.
+
+:class:`LineOfBestFit` is the paper's smoother: per signal, the least-squares line through
+the last ``k`` samples, read at the newest time (the tangent the signal would have without
+its Gaussian noise). Before a sample enters the window it is checked against the line's
+prediction: a jump larger than ``spike_rad`` is a Kinect "spike" (a joint guessed wrong)
+and is replaced by the prediction, up to ``max_rejections`` frames in a row; a jump that
+lasts longer is a real fast movement and the window restarts from it.
+
+:class:`Limiter` enforces Pepper's joint limits and velocity limits, and holds the last
+value for anything not finite, so nothing out of range or NaN is ever sent.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from narrob_agent.errors import NarrobError
+from narrob_agent.robot.joints import JOINT_LIMITS, REST_POSE, VELOCITY_LIMITS
+
+
+def _line_at(times: np.ndarray, values: np.ndarray, t: float) -> np.ndarray:
+    """Least-squares line through (times, values[:, j]) for every column j, read at ``t``."""
+    n = len(times)
+    if n == 1:
+        return values[0].copy()
+    tm = times.mean()
+    dt = times - tm
+    var = float(dt @ dt)
+    mean = values.mean(0)
+    if var <= 1e-18:
+        return mean
+    slope = (dt @ (values - mean)) / var
+    return mean + slope * (t - tm)
+
+
+class LineOfBestFit:
+    """The paper's line-of-best-fit smoother with spike rejection, streaming or batch.
+
+    Parameters
+    ----------
+    k : samples in the window (the paper's k); 1 switches smoothing off.
+    spike_rad : a sample further than this from the window's prediction is a spike
+        (None: no spike rejection).
+    max_rejections : after this many spikes in a row the new level is accepted.
+    """
+
+    def __init__(self, k: int = 5, spike_rad: float | None = 0.5, max_rejections: int = 3):
+        if int(k) < 1:
+            raise NarrobError(f"line of best fit: k must be at least 1, not {k}")
+        self.k = int(k)
+        self.spike_rad = spike_rad
+        self.max_rejections = max_rejections
+        self.reset()
+
+    def reset(self) -> "LineOfBestFit":
+        self._t: list[float] = []
+        self._y: np.ndarray | None = None
+        self._rejected: np.ndarray | None = None
+        self.spikes_ = 0
+        return self
+
+    def update(self, t_s: float, values: Sequence[float] | np.ndarray) -> np.ndarray:
+        """Add one sample of every signal; return the smoothed values at ``t_s``."""
+        y = np.array(values, dtype=float)
+        if self._y is None:
+            self._y = np.empty((0, y.size))
+            self._rejected = np.zeros(y.size, dtype=int)
+        if len(self._t) >= 2 and self.spike_rad is not None:
+            predicted = _line_at(np.array(self._t), self._y, t_s)
+            spike = np.abs(y - predicted) > self.spike_rad
+            spike &= self._rejected < self.max_rejections
+            accepted_jump = (np.abs(y - predicted) > self.spike_rad) & ~spike
+            self.spikes_ += int(spike.sum())
+            self._rejected = np.where(spike, self._rejected + 1, 0)
+            y = np.where(spike, predicted, y)
+            if accepted_jump.any():
+                # A jump that persisted: restart those signals' windows from the new level.
+                self._y[:, accepted_jump] = y[accepted_jump]
+        self._t.append(float(t_s))
+        self._y = np.vstack([self._y, y])[-self.k:]
+        self._t = self._t[-self.k:]
+        return _line_at(np.array(self._t), self._y, t_s)
+
+    def smooth(self, times_s: np.ndarray, values: np.ndarray) -> np.ndarray:
+        """Batch path over a whole sequence (n,) x (n, m); same result as streaming from a reset state."""
+        times = np.asarray(times_s, dtype=float)
+        vals = np.asarray(values, dtype=float)
+        self.reset()
+        if self.spike_rad is None:
+            return self._smooth_windows(times, vals)
+        return np.stack([self.update(t, v) for t, v in zip(times, vals)]) if len(times) else vals.copy()
+
+    def _smooth_windows(self, times: np.ndarray, vals: np.ndarray) -> np.ndarray:
+        """Vectorised sliding-window fits (no spike rejection): running sums of t, y, t^2, t*y."""
+        n = len(times)
+        if n == 0:
+            return vals.copy()
+        t = times - times[0]
+        k = self.k
+        c = lambda a: np.concatenate([np.zeros((1,) + a.shape[1:]), np.cumsum(a, 0)])  # noqa: E731
+        st, stt = c(t), c(t * t)
+        sy, sty = c(vals), c(t[:, None] * vals)
+        hi = np.arange(1, n + 1)
+        lo = np.maximum(hi - k, 0)
+        cnt = (hi - lo).astype(float)
+        St, Stt = st[hi] - st[lo], stt[hi] - stt[lo]
+        Sy, Sty = sy[hi] - sy[lo], sty[hi] - sty[lo]
+        tm = St / cnt
+        var = Stt - cnt * tm * tm
+        ym = Sy / cnt[:, None]
+        cov = Sty - St[:, None] * ym
+        with np.errstate(invalid="ignore", divide="ignore"):
+            slope = np.where(var[:, None] > 1e-12, cov / var[:, None], 0.0)
+        self.reset()
+        return ym + slope * (t - tm)[:, None]
+
+
+class Limiter:
+    """Pepper's joint and velocity limits for a fixed list of joints (radians, rad/s).
+
+    ``initial`` is where the joints are before the first command (a robot's measured
+    angles; None lets the first command through, clamped). A non-finite target holds the
+    joint where it was (at rest if it never had a value).
+    """
+
+    def __init__(self, names: Sequence[str], initial: Sequence[float] | None = None,
+                 speed_factor: float = 1.0):
+        self.names = tuple(names)
+        unknown = [n for n in self.names if n not in JOINT_LIMITS]
+        if unknown:
+            raise NarrobError(f"limiter: unknown joints {unknown}")
+        self.lower = np.array([JOINT_LIMITS[n][0] for n in self.names])
+        self.upper = np.array([JOINT_LIMITS[n][1] for n in self.names])
+        self.max_speed = np.array([VELOCITY_LIMITS[n] for n in self.names]) * speed_factor
+        self.rest = np.clip(np.array([REST_POSE[n] for n in self.names]), self.lower, self.upper)
+        self._last = None if initial is None else np.clip(np.asarray(initial, dtype=float), self.lower, self.upper)
+        self._t: float | None = None
+        self.clipped_ = 0
+
+    def step(self, t_s: float, target: Sequence[float] | np.ndarray) -> np.ndarray:
+        """The command to send at ``t_s`` for ``target``: finite, within limits, within speed."""
+        want = np.array(target, dtype=float)
+        hold = self.rest if self._last is None else self._last
+        want = np.where(np.isfinite(want), want, hold)
+        cmd = np.clip(want, self.lower, self.upper)
+        if self._last is not None:
+            dt = 1.0 / 30.0 if self._t is None else max(float(t_s) - self._t, 0.0)
+            reach = self.max_speed * dt
+            limited = np.clip(cmd, self._last - reach, self._last + reach)
+            self.clipped_ += int(np.count_nonzero(limited != cmd))
+            cmd = limited
+        self._last, self._t = cmd, float(t_s)
+        return cmd.copy()
+
+    def run(self, times_s: np.ndarray, targets: np.ndarray) -> np.ndarray:
+        """Batch path: :meth:`step` over a sequence (n,) x (n, m)."""
+        return np.stack([self.step(t, row) for t, row in zip(times_s, targets)]) if len(times_s) \
+            else np.zeros((0, len(self.names)))

@@ -1,0 +1,94 @@
+"""Skeleton frames to robot commands: map, hold, smooth, mirror, limit.
+
+One object with a streaming path (:meth:`GesturePipeline.step`, used by mimic and pose
+mode, one frame at a time) and a batch path (:meth:`GesturePipeline.run`, used by
+``narrob map``). Both give the same commands for the same frames. Untracked parts hold
+their last value (the rest pose before the first tracked frame), so the output is always
+finite and within Pepper's limits.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from narrob_agent.gestures.filters import Limiter, LineOfBestFit
+from narrob_agent.gestures.mapping import SkeletonMapper, mirror_angles
+from narrob_agent.gestures.records import RECORD_JOINTS
+from narrob_agent.gestures.skeleton import SkeletonFrame, stack_frames
+from narrob_agent.robot.joints import REST_POSE
+
+_REST = np.array([REST_POSE[n] for n in RECORD_JOINTS])
+_PART_COLS = (slice(0, 5), slice(5, 10), slice(10, 12))
+
+
+@dataclass(frozen=True, eq=False)
+class Commands:
+    """Commands for a batch of frames: times (n,), angles (n, 12) in record order, tracked (n,)."""
+
+    times_s: np.ndarray
+    angles_rad: np.ndarray
+    tracked: np.ndarray
+
+
+class GesturePipeline:
+    """Mapper + hold + line of best fit + optional mirror + limiter.
+
+    ``filter_k`` 1 turns smoothing off; ``spike_rad`` None turns spike rejection off;
+    ``velocity_limits`` False keeps only the joint limits (for inspecting raw mappings).
+    """
+
+    def __init__(self, mapper: SkeletonMapper | None = None, filter_k: int = 5, spike_rad: float | None = 0.5,
+                 mirror: bool = False, velocity_limits: bool = True, initial=None):
+        self.mapper = mapper if mapper is not None else SkeletonMapper()
+        self.smoother = LineOfBestFit(filter_k, spike_rad)
+        self.mirror = mirror
+        self.velocity_limits = velocity_limits
+        self.initial = initial
+        self.reset()
+
+    def config(self) -> dict:
+        """The settings, as recorded in a recording's ``config``."""
+        return {"mapping": self.mapper.get_params(), "filter_k": self.smoother.k,
+                "spike_rad": self.smoother.spike_rad, "velocity_limits": self.velocity_limits}
+
+    def reset(self) -> "GesturePipeline":
+        self.mapper.reset()
+        self.smoother.reset()
+        self.limiter = Limiter(RECORD_JOINTS, self.initial, speed_factor=1.0 if self.velocity_limits else 1e9)
+        self._held = _REST.copy()
+        return self
+
+    def _hold(self, angles: np.ndarray, valid: np.ndarray) -> np.ndarray:
+        out = angles.copy()
+        for part, cols in enumerate(_PART_COLS):
+            if valid[part]:
+                self._held[cols] = out[cols]
+            else:
+                out[cols] = self._held[cols]
+        return out
+
+    def step(self, frame: SkeletonFrame) -> tuple[np.ndarray, bool]:
+        """The 12 commands (record order, radians) for one frame, and whether it was tracked."""
+        mapped = self.mapper.map_frame(frame)
+        held = self._hold(mapped.angles_rad[0], mapped.valid[0])
+        smooth = self.smoother.update(frame.t_s, held)
+        if self.mirror:
+            smooth = mirror_angles(smooth)
+        return self.limiter.step(frame.t_s, smooth), bool(mapped.tracked[0])
+
+    def run(self, frames=None, *, times_s=None, positions_m=None, quaternions=None, position_confidence=None,
+            orientation_confidence=None) -> Commands:
+        """Batch path over frames (or arrays of them); the pipeline is reset first."""
+        if frames is not None:
+            times_s, positions_m, quaternions, position_confidence, orientation_confidence = stack_frames(frames)
+        self.reset()
+        mapped = self.mapper.map_frames(positions_m, quaternions, position_confidence, orientation_confidence)
+        held = np.empty_like(mapped.angles_rad)
+        for i in range(len(held)):
+            held[i] = self._hold(mapped.angles_rad[i], mapped.valid[i])
+        smooth = self.smoother.smooth(times_s, held)
+        if self.mirror:
+            smooth = mirror_angles(smooth)
+        return Commands(np.asarray(times_s, float), self.limiter.run(times_s, smooth), mapped.tracked)
