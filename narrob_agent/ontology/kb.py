@@ -1,0 +1,726 @@
+"""The knowledge base: the gesture library and the story domain behind one interface.
+
+:class:`KnowledgeBase` wraps one KB folder (see :mod:`narrob_agent.ontology.storage`): an
+owlready2 World of its own (owlready2's quadstore is per process and a World per KB keeps two
+KBs apart), the recordings folder beside the ontology, and the named SPARQL queries of
+:mod:`narrob_agent.ontology.queries`. Changes stay in memory until :meth:`save`, which takes
+the write lock, writes the new recordings, then replaces the ontology file atomically; a save
+that would overwrite another process's newer save is refused rather than losing its work.
+
+Nothing outside ``narrob_agent.ontology`` imports owlready2 or rdflib: callers get the frozen
+values of :mod:`narrob_agent.ontology.types`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import os
+import re
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+
+from narrob_agent.errors import NarrobError
+from narrob_agent.ontology import names as _names
+from narrob_agent.ontology import storage
+from narrob_agent.ontology.lemmas import check_synset, lemma_and_sense
+from narrob_agent.ontology.queries import NAMED, PREFIXES, read_only
+from narrob_agent.ontology.schema import (EMOTION_CLASSES, KIND_CLASSES, ONTOLOGY_IRI, TYPE_CLASSES,
+                                          build_schema)
+from narrob_agent.ontology.types import (CONCEPT_KINDS, EMOTIONS, GESTURE_TYPES, Concept,
+                                         GestureInfo, LabelInfo)
+
+#: How far (rad) a recorded angle may lie outside the joint limits before it is refused.
+_LIMIT_TOLERANCE_RAD = 1e-3
+_CLASS_TYPES = {cls: t for t, cls in TYPE_CLASSES.items()}
+_CLASS_KINDS = {cls: k for k, cls in KIND_CLASSES.items()}
+_STORY_FILE = re.compile(r"^[a-z0-9]+(?:-[a-z0-9]+)*\.txt$")
+
+
+@dataclass(frozen=True)
+class Agreement:
+    """How many evaluators gave a gesture labels with one lemma."""
+
+    lemma: str
+    evaluators: tuple[str, ...]
+    share: float  # evaluators who agree / all evaluators of the gesture
+
+
+def _now() -> datetime:
+    # Naive UTC to the second: xsd:dateTime round-trips exactly through owlready2.
+    return datetime.now(timezone.utc).replace(tzinfo=None, microsecond=0)
+
+
+def _digest(*parts: str) -> str:
+    return hashlib.sha1("\x00".join(parts).encode("utf-8")).hexdigest()[:16]
+
+
+class KnowledgeBase:
+    """One knowledge base folder, loaded into memory.
+
+    Use :func:`open_kb`; ``KnowledgeBase(folder)`` opens a folder that already holds
+    ``narrob.owl``. ``KnowledgeBase.create(folder)`` makes an empty one (vocabulary only).
+    """
+
+    def __init__(self, folder: str | os.PathLike[str], *, lock_timeout_s: float = storage.LOCK_TIMEOUT_S):
+        import owlready2
+
+        self.folder = Path(folder)
+        self.owl_path = self.folder / storage.OWL_NAME
+        self.recordings_dir = self.folder / storage.RECORDINGS
+        self.lock_timeout_s = lock_timeout_s
+        self._world = owlready2.World()
+        self._onto = self._world.get_ontology(ONTOLOGY_IRI)
+        self._prepared: dict[str, object] = {}
+        self._info: dict[str, GestureInfo] = {}
+        self._pending: dict[str, bytes] = {}   # recording file name -> bytes to write on save
+        self._doomed: set[str] = set()         # recording files to delete after the next save
+        self._dirty = False
+        self._signature = None
+        if self.owl_path.exists():
+            self._load()
+
+    # ------------------------------------------------------------------ opening and saving
+
+    @classmethod
+    def create(cls, folder: str | os.PathLike[str]) -> "KnowledgeBase":
+        """A new, empty knowledge base in ``folder`` (vocabulary and emotions only; unsaved)."""
+        folder = Path(folder)
+        if (folder / storage.OWL_NAME).exists():
+            raise NarrobError(f"{folder / storage.OWL_NAME} exists already")
+        kb = cls(folder)
+        build_schema(kb._onto)
+        kb._dirty = True
+        return kb
+
+    def _load(self) -> None:
+        self._signature = storage.signature(self.owl_path)
+        try:
+            data = self.owl_path.read_bytes()
+        except OSError as exc:
+            raise NarrobError(f"{self.owl_path}: cannot read ({exc.strerror})") from None
+        try:
+            self._onto.load(fileobj=io.BytesIO(data))
+        except Exception as exc:  # noqa: BLE001 - owlready2's parsers raise many kinds
+            detail = " ".join(str(exc).split())[:200] or type(exc).__name__
+            raise NarrobError(f"{self.owl_path}: not a readable OWL (RDF/XML) file: {detail}") from None
+        for needed in ("Gesture", "Label", "Lemma", "Recording", "Emotion", "hasLabel", "labelText"):
+            if self._onto[needed] is None:
+                raise NarrobError(f"{self.owl_path}: not a NarRob knowledge base "
+                                  f"(its ontology {ONTOLOGY_IRI} has no {needed})")
+
+    @property
+    def dirty(self) -> bool:
+        """True when there are changes :meth:`save` has not written yet."""
+        return self._dirty
+
+    def save(self) -> None:
+        """Write the knowledge base: locked, recordings first, then the ontology atomically."""
+        with storage.locked(self.folder, self.lock_timeout_s):
+            current = storage.signature(self.owl_path)
+            if current != self._signature:
+                raise NarrobError(f"{self.owl_path} was changed by another process since it was "
+                                  f"opened; open it again and repeat the change")
+            self.recordings_dir.mkdir(parents=True, exist_ok=True)
+            for file_name, data in self._pending.items():
+                storage.write_atomic(_names.recording_path(self.recordings_dir, file_name), data)
+            if self._pending:
+                storage.fsync_dir(self.recordings_dir)
+            storage.save_ontology(self._onto, self.owl_path)
+            self._signature = storage.signature(self.owl_path)
+            for file_name in self._doomed:
+                try:
+                    _names.recording_path(self.recordings_dir, file_name).unlink()
+                except (FileNotFoundError, NarrobError):
+                    pass
+            self._pending.clear()
+            self._doomed.clear()
+            self._dirty = False
+
+    # ------------------------------------------------------------------ queries
+
+    def _query(self, name: str, params: Sequence = ()) -> list[list]:
+        prepared = self._prepared.get(name)
+        if prepared is None:
+            _params, body = NAMED[name]
+            prepared = self._world.prepare_sparql(PREFIXES + body)
+            self._prepared[name] = prepared
+        return [list(row) for row in prepared.execute(list(params))]
+
+    def run_query(self, name: str, **params) -> list[tuple]:
+        """Run the named query ``name`` with its parameters bound (never pasted into the text).
+
+        Entities in the result come back as their names. See ``queries.NAMED`` for the names.
+        """
+        if name not in NAMED:
+            raise NarrobError(f"no query named {name!r}; known: {', '.join(sorted(NAMED))}")
+        wanted, _body = NAMED[name]
+        if set(params) != set(wanted):
+            raise NarrobError(f"query {name} takes {', '.join(wanted) or 'no parameters'}; "
+                              f"got {', '.join(sorted(params)) or 'none'}")
+        values = []
+        for key in wanted:
+            value = params[key]
+            if key == "type_class":
+                value = self._type_class(value)
+            elif key == "kind_class":
+                value = self._kind_class(value)
+            elif key == "emotion":
+                value = self._emotion(value)
+            elif key in ("story", "concept"):
+                value = self._concept_entity(value)
+            elif not isinstance(value, str):
+                raise NarrobError(f"query {name}: {key} must be text")
+            values.append(value)
+        return [tuple(self._plain(v) for v in row) for row in self._query(name, values)]
+
+    def sparql(self, query: str) -> list[tuple]:
+        """Run a user's read-only SELECT or ASK query (``narrob:`` and the usual prefixes known)."""
+        text = read_only(query)
+        try:
+            result = self._world.sparql(text)
+            rows = [tuple(self._plain(v) for v in row) for row in result]
+        except NarrobError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - owlready2's SPARQL parser raises its own kinds
+            detail = " ".join(str(exc).split())[:200] or type(exc).__name__
+            raise NarrobError(f"query: {detail}") from None
+        return rows
+
+    @staticmethod
+    def _plain(value):
+        name = getattr(value, "name", None)
+        if name is not None and hasattr(value, "namespace"):
+            return name
+        return value
+
+    # ------------------------------------------------------------------ lookups
+
+    def _gesture_entity(self, name: str):
+        entity = self._onto[name] if isinstance(name, str) and _names.NAME_RE.match(name) else None
+        if entity is None or not isinstance(entity, self._onto.Gesture):
+            shown = name if isinstance(name, str) and len(name) <= 80 else f"{str(name)[:80]}..."
+            raise NarrobError(f"no gesture named {shown!r} in {self.owl_path}")
+        return entity
+
+    def _type_class(self, type_name: str):
+        key = type_name.lower() if isinstance(type_name, str) else type_name
+        if key not in TYPE_CLASSES:
+            raise NarrobError(f"unknown gesture type {type_name!r}; known: {', '.join(GESTURE_TYPES)}")
+        return self._onto[TYPE_CLASSES[key]]
+
+    def _kind_class(self, kind: str):
+        match = {k.lower(): k for k in CONCEPT_KINDS}.get(kind.lower() if isinstance(kind, str) else "")
+        if match is None:
+            raise NarrobError(f"unknown concept kind {kind!r}; known: {', '.join(CONCEPT_KINDS)}")
+        return self._onto[KIND_CLASSES[match]]
+
+    def _emotion(self, emotion: str):
+        key = emotion.lower() if isinstance(emotion, str) else emotion
+        if key not in EMOTIONS:
+            raise NarrobError(f"unknown emotion {emotion!r}; known: {', '.join(EMOTIONS)}")
+        return self._onto[key]
+
+    def _concept_entity(self, name: str):
+        entity = self._onto[name] if isinstance(name, str) and _names.NAME_RE.match(name) else None
+        if entity is None or not isinstance(entity, self._onto.StoryConcept):
+            raise NarrobError(f"no story concept named {str(name)[:80]!r}")
+        return entity
+
+    def _make_info(self, g) -> GestureInfo:
+        types = tuple(_CLASS_TYPES[c.name] for c in g.is_a if getattr(c, "name", None) in _CLASS_TYPES)
+        labels, lemmas, synsets = [], [], []
+        for lab in sorted(g.hasLabel, key=lambda x: (x.createdAt or datetime.min, x.name)):
+            if lab.labelText not in labels:
+                labels.append(lab.labelText)
+            lem = lab.hasLemma
+            if lem is not None:
+                if lem.lemmaText not in lemmas:
+                    lemmas.append(lem.lemmaText)
+                if lem.synsetId and lem.synsetId not in synsets:
+                    synsets.append(lem.synsetId)
+        emotions = tuple(e for e in EMOTIONS if self._onto[e] in g.canExpress)
+        rec = g.hasRecording
+        return GestureInfo(
+            name=g.name, types=types, labels=tuple(labels), lemmas=tuple(lemmas), synsets=tuple(synsets),
+            emotions=emotions, recording=rec.fileName if rec is not None else None,
+            duration_s=float(rec.durationSeconds or 0.0) if rec is not None else 0.0,
+            frame_count=int(rec.frameCount or 0) if rec is not None else 0)
+
+    def _info_of(self, g) -> GestureInfo:
+        info = self._info.get(g.name)
+        if info is None:
+            info = self._info[g.name] = self._make_info(g)
+        return info
+
+    def _changed(self, *names: str) -> None:
+        self._dirty = True
+        for name in names:
+            self._info.pop(name, None)
+
+    def gesture(self, name: str) -> GestureInfo:
+        """The gesture called ``name``; NarrobError naming it when unknown."""
+        return self._info_of(self._gesture_entity(name))
+
+    def gestures(self) -> list[GestureInfo]:
+        """Every gesture, by name."""
+        rows = self._query("gestures")
+        return sorted((self._info_of(row[0]) for row in rows), key=lambda i: i.name)
+
+    def __len__(self) -> int:
+        return len(self._query("gestures"))
+
+    def labels(self) -> list[LabelInfo]:
+        """Every label of every gesture with its lemma and sense (the story annotator's input)."""
+        out = [LabelInfo(gesture=g.name, text=text, lemma=lemma, synset=synset or None,
+                         evaluator=evaluator, created=created)
+               for g, text, lemma, synset, evaluator, created in self._query("labels")]
+        return sorted(out, key=lambda x: (x.gesture, x.created, x.text, x.evaluator))
+
+    def find(self, *, label: str | None = None, lemma: str | None = None, synset: str | None = None,
+             type: str | None = None, emotion: str | None = None) -> list[GestureInfo]:
+        """Gestures matching every criterion given (label text, lemma, synset id, type, emotion).
+
+        Label and lemma compare case-insensitively and with white space made single; with no
+        criterion, every gesture.
+        """
+        criteria = []
+        if label is not None:
+            criteria.append(("gestures_by_label", [" ".join(str(label).split()).lower()]))
+        if lemma is not None:
+            criteria.append(("gestures_by_lemma", [" ".join(str(lemma).split()).lower()]))
+        if synset is not None:
+            criteria.append(("gestures_by_synset", [str(synset).strip()]))
+        if type is not None:
+            criteria.append(("gestures_by_type", [self._type_class(type)]))
+        if emotion is not None:
+            criteria.append(("gestures_by_emotion", [self._emotion(emotion)]))
+        if not criteria:
+            return self.gestures()
+        found: dict[str, object] | None = None
+        for query, params in criteria:
+            hits = {row[0].name: row[0] for row in self._query(query, params)}
+            found = hits if found is None else {k: v for k, v in found.items() if k in hits}
+            if not found:
+                return []
+        return sorted((self._info_of(g) for g in found.values()), key=lambda i: i.name)
+
+    def agreement(self, name: str) -> list[Agreement]:
+        """For gesture ``name``: each lemma its evaluators gave, with who agrees and their share."""
+        g = self._gesture_entity(name)
+        by_lemma: dict[str, set[str]] = {}
+        everyone: set[str] = set()
+        for lab in g.hasLabel:
+            everyone.add(lab.evaluator)
+            key = lab.hasLemma.lemmaText if lab.hasLemma is not None else lab.labelText
+            by_lemma.setdefault(key, set()).add(lab.evaluator)
+        total = max(len(everyone), 1)
+        out = [Agreement(lemma=k, evaluators=tuple(sorted(v)), share=len(v) / total) for k, v in by_lemma.items()]
+        return sorted(out, key=lambda a: (-a.share, a.lemma))
+
+    # ------------------------------------------------------------------ changes
+
+    def _recording_taken(self, file_name: str) -> bool:
+        if file_name in self._pending:
+            return True
+        if file_name not in self._doomed and (self.recordings_dir / file_name).exists():
+            return True
+        return any(row[1] == file_name for row in self._query("recording_files"))
+
+    def _coerce_recording(self, recording):
+        from narrob_agent.gestures.records import Recording, recording_from_json
+
+        if isinstance(recording, Recording):
+            rec, origin = recording, "recording"
+        else:
+            path = Path(recording)
+            try:
+                text = path.read_text(encoding="utf-8")
+            except FileNotFoundError:
+                raise NarrobError(f"{path}: no such recording") from None
+            except UnicodeDecodeError as exc:
+                raise NarrobError(f"{path}: byte {exc.start}: not UTF-8 text") from None
+            except OSError as exc:
+                raise NarrobError(f"{path}: cannot read ({exc.strerror})") from None
+            rec, origin = recording_from_json(text, path.name), path.name
+        if rec.mode != 0:
+            raise NarrobError(f"{origin}: a mode-1 record holds pose distances, not a gesture")
+        if rec.frame_count < 2:
+            raise NarrobError(f"{origin}: a gesture needs at least 2 frames, it has {rec.frame_count}")
+        self._check_limits(rec, origin)
+        return rec
+
+    @staticmethod
+    def _check_limits(rec, origin: str) -> None:
+        from narrob_agent.gestures.records import RECORD_JOINTS
+        from narrob_agent.robot.joints import JOINT_LIMITS
+
+        angles = rec.angles()
+        lower = np.array([JOINT_LIMITS[j][0] for j in RECORD_JOINTS]) - _LIMIT_TOLERANCE_RAD
+        upper = np.array([JOINT_LIMITS[j][1] for j in RECORD_JOINTS]) + _LIMIT_TOLERANCE_RAD
+        bad = np.argwhere((angles < lower) | (angles > upper))
+        if len(bad):
+            frame, col = (int(v) for v in bad[0])
+            joint = RECORD_JOINTS[col]
+            lo, hi = JOINT_LIMITS[joint]
+            raise NarrobError(f"{origin}: frame {frame}: {joint} is {angles[frame, col]:.4f} rad, "
+                              f"outside its limits [{lo:.4f}, {hi:.4f}]")
+
+    def add_gesture(self, recording, *, label: str | None = None, type: str | Sequence[str] | None = None,
+                    evaluator: str = "user", name: str | None = None, emotions: Iterable[str] = (),
+                    synset: str | None = None, created: datetime | None = None,
+                    description: str | None = None) -> GestureInfo:
+        """Add a recording (a path to a recording JSON file or a ``Recording``) as a new gesture.
+
+        The recording is kept under a file name derived safely from the label (or the name);
+        ``type`` is one of ``GESTURE_TYPES`` or several; ``label`` is given by ``evaluator``
+        (see :meth:`add_label`). Returns the new gesture. Unsaved until :meth:`save`.
+        """
+        from narrob_agent.gestures.records import recording_to_json
+
+        rec = self._coerce_recording(recording)
+        clean = _names.clean_label(label) if label is not None else None
+        types = [type] if isinstance(type, str) else list(type or ())
+        type_classes = [self._type_class(t) for t in types]
+        emotion_entities = [self._emotion(e) for e in emotions]
+        if name is None:
+            stem = _names.gesture_name_from(clean or (Path(recording).stem if not hasattr(recording, "frames") else ""))
+            name = stem
+            n = 2
+            while self._onto[name] is not None:
+                name = f"{stem}{n}"
+                n += 1
+        else:
+            _names.check_name(name)
+            if self._onto[name] is not None:
+                raise NarrobError(f"the knowledge base already has an entity named {name!r}")
+        data = recording_to_json(rec).encode("utf-8")
+        checksum = hashlib.sha256(data).hexdigest()
+        file_name = _names.unique(_names.slug(clean or name.lower()), self._recording_taken, ".json")
+        _names.recording_path(self.recordings_dir, file_name)  # refuses anything unsafe
+        onto = self._onto
+        with onto:
+            g = onto.Gesture(name)
+            for cls in type_classes:
+                if cls not in g.is_a:
+                    g.is_a.append(cls)
+            r = onto.Recording(f"Recording_{checksum[:16]}_{_digest(name, file_name)[:6]}")
+            r.fileName = file_name
+            r.sha256 = checksum
+            r.durationSeconds = float(rec.duration_s)
+            r.frameCount = int(rec.frame_count)
+            r.source = rec.source or ""
+            r.mirrored = bool(rec.mirror)
+            r.label = [f"recording {file_name}"]
+            g.hasRecording = r
+            g.canExpress = list(dict.fromkeys(emotion_entities))
+            g.label = [clean or name]
+            if description:
+                g.comment = [_names.clean_text(description, "description", 500)]
+        self._pending[file_name] = data
+        self._doomed.discard(file_name)
+        self._changed(name)
+        if clean is not None:
+            self.add_label(name, clean, evaluator=evaluator, synset=synset, created=created)
+        return self.gesture(name)
+
+    def _lemma_entity(self, lemma: str, synset: str | None):
+        if synset:
+            rows = self._query("lemma_individual", [lemma, synset])
+        else:
+            rows = self._query("lemma_individual_no_sense", [lemma])
+        if rows:
+            return rows[0][0]
+        with self._onto:
+            m = self._onto.Lemma(f"Lemma_{_digest(lemma, synset or '')}")
+            m.lemmaText = lemma
+            if synset:
+                m.synsetId = synset
+            m.label = [f"{lemma} ({synset})" if synset else lemma]
+        return m
+
+    def add_label(self, name: str, text: str, *, evaluator: str = "user", synset: str | None = None,
+                  created: datetime | None = None) -> LabelInfo:
+        """Give gesture ``name`` the meaning ``text`` from ``evaluator``.
+
+        The lemma and most frequent WordNet sense are found automatically (see
+        :mod:`narrob_agent.ontology.lemmas`) unless ``synset`` pins the sense. Labels of other
+        evaluators are kept beside it (see :meth:`agreement`); the same evaluator giving the
+        same text again changes nothing.
+        """
+        g = self._gesture_entity(name)
+        clean = _names.clean_label(text)
+        who = _names.clean_evaluator(evaluator)
+        for lab in g.hasLabel:
+            if lab.labelText == clean and lab.evaluator == who:
+                return self._label_info(g, lab)
+        lemma, sense = lemma_and_sense(clean)
+        if synset is not None:
+            sense = check_synset(synset)
+        when = created.replace(microsecond=0) if created is not None else _now()
+        with self._onto:
+            lab = self._onto.Label(f"Label_{_digest(g.name, clean, who, when.isoformat())}")
+            lab.labelText = clean
+            lab.evaluator = who
+            lab.createdAt = when
+            lab.hasLemma = self._lemma_entity(lemma, sense)
+            lab.label = [clean]
+            g.hasLabel.append(lab)
+        self._changed(g.name)
+        return self._label_info(g, lab)
+
+    @staticmethod
+    def _label_info(g, lab) -> LabelInfo:
+        lem = lab.hasLemma
+        return LabelInfo(gesture=g.name, text=lab.labelText, lemma=lem.lemmaText if lem else lab.labelText,
+                         synset=(lem.synsetId or None) if lem else None, evaluator=lab.evaluator,
+                         created=lab.createdAt)
+
+    def set_emotions(self, name: str, emotions: Iterable[str]) -> GestureInfo:
+        """Replace the emotions gesture ``name`` can express."""
+        g = self._gesture_entity(name)
+        g.canExpress = list(dict.fromkeys(self._emotion(e) for e in emotions))
+        self._changed(g.name)
+        return self.gesture(g.name)
+
+    def set_types(self, name: str, types: Iterable[str]) -> GestureInfo:
+        """Replace the typology classes of gesture ``name``."""
+        g = self._gesture_entity(name)
+        wanted = [self._type_class(t) for t in types]
+        for cls in [c for c in g.is_a if getattr(c, "name", None) in _CLASS_TYPES]:
+            g.is_a.remove(cls)
+        for cls in wanted:
+            if cls not in g.is_a:
+                g.is_a.append(cls)
+        self._changed(g.name)
+        return self.gesture(g.name)
+
+    def add_key_pose(self, name: str, time_s: float, angles_rad: dict[str, float]) -> None:
+        """Record a designed key pose of gesture ``name`` (joint name -> angle, radians)."""
+        g = self._gesture_entity(name)
+        with self._onto:
+            pose = self._onto.Pose(f"{g.name}_pose{len(g.hasKeyPose) + 1}")
+            pose.poseTimeSeconds = float(time_s)
+            pose.jointAngles = json.dumps({k: round(float(v), 4) for k, v in angles_rad.items()}, sort_keys=True)
+            g.hasKeyPose.append(pose)
+        self._dirty = True
+
+    def rename(self, old: str, new: str) -> GestureInfo:
+        """Rename gesture ``old`` to ``new`` (its labels and recording stay)."""
+        g = self._gesture_entity(old)
+        _names.check_name(new)
+        if new == old:
+            return self.gesture(old)
+        if self._onto[new] is not None:
+            raise NarrobError(f"the knowledge base already has an entity named {new!r}")
+        g.name = new
+        self._changed(old, new)
+        return self.gesture(new)
+
+    def remove(self, name: str) -> None:
+        """Remove gesture ``name`` with its labels, key poses and recording (file deleted on save)."""
+        from owlready2 import destroy_entity
+
+        g = self._gesture_entity(name)
+        lemmas = {lab.hasLemma for lab in g.hasLabel if lab.hasLemma is not None}
+        rec = g.hasRecording
+        for lab in list(g.hasLabel):
+            destroy_entity(lab)
+        for pose in list(g.hasKeyPose):
+            destroy_entity(pose)
+        if rec is not None:
+            file_name = rec.fileName
+            destroy_entity(rec)
+            if file_name:
+                if self._pending.pop(file_name, None) is None:
+                    self._doomed.add(file_name)
+        destroy_entity(g)
+        # A lemma no other label uses goes too, so the ontology does not fill with strays.
+        for lem in lemmas:
+            if not self._world.search(hasLemma=lem):
+                destroy_entity(lem)
+        self._changed(name)
+
+    # ------------------------------------------------------------------ recordings
+
+    def recording_file(self, name: str) -> Path:
+        """The path of gesture ``name``'s recording file (checked to lie inside recordings/)."""
+        g = self._gesture_entity(name)
+        rec = g.hasRecording
+        if rec is None or not rec.fileName:
+            raise NarrobError(f"gesture {g.name} has no recording")
+        return _names.recording_path(self.recordings_dir, rec.fileName)
+
+    def load_recording(self, name: str):
+        """Gesture ``name``'s recording, its checksum verified; NarrobError when missing or altered."""
+        from narrob_agent.gestures.records import recording_from_json
+
+        g = self._gesture_entity(name)
+        rec = g.hasRecording
+        path = self.recording_file(g.name)
+        data = self._pending.get(rec.fileName)
+        if data is None:
+            try:
+                data = path.read_bytes()
+            except FileNotFoundError:
+                raise NarrobError(f"recording {path} of gesture {g.name} is missing") from None
+            except OSError as exc:
+                raise NarrobError(f"recording {path} of gesture {g.name}: cannot read ({exc.strerror})") from None
+        digest = hashlib.sha256(data).hexdigest()
+        if digest != rec.sha256:
+            raise NarrobError(f"recording {path} of gesture {g.name} was altered: its sha256 is "
+                              f"{digest[:12]}..., the knowledge base expects {str(rec.sha256)[:12]}...")
+        try:
+            text = data.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise NarrobError(f"{path}: byte {exc.start}: not UTF-8 text") from None
+        return recording_from_json(text, path.name)
+
+    # ------------------------------------------------------------------ the story domain
+
+    def _concept_of(self, c) -> Concept:
+        kind = next((_CLASS_KINDS[k.name] for k in c.is_a if getattr(k, "name", None) in _CLASS_KINDS), "Object")
+        stories = [s.name for s in c.appearsIn]
+        related: list[str] = []
+        for prop in ("appearsIn", "locatedIn", "involves", "suggestsGesture"):
+            for other in getattr(c, prop):
+                related.append(other.name)
+        for prop in (self._onto.appearsIn, self._onto.locatedIn, self._onto.involves):
+            for subject in self._world.search(**{prop.python_name: c}):
+                related.append(subject.name)
+        text = c.label[0] if c.label else c.name
+        return Concept(name=c.name, kind=kind, label=str(text), description=c.description or "",
+                       story=stories[0] if stories else None, related=tuple(dict.fromkeys(related)))
+
+    def concepts(self, kind: str | None = None) -> list[Concept]:
+        """Story concepts of one kind (Story, Character, Place, Object, Event) or all of them."""
+        kinds = [kind] if kind is not None else list(CONCEPT_KINDS)
+        out = []
+        for k in kinds:
+            out += [self._concept_of(row[0]) for row in self._query("concepts_of_kind", [self._kind_class(k)])]
+        return sorted(out, key=lambda c: (CONCEPT_KINDS.index(c.kind), c.name))
+
+    def concept(self, text: str) -> Concept | None:
+        """The story concept whose name or label is ``text`` (case-insensitive), or None."""
+        key = " ".join(str(text).split()).lower()
+        if not key:
+            return None
+        rows = self._query("concept_by_label", [key])
+        if rows:
+            return self._concept_of(rows[0][0])
+        for k in CONCEPT_KINDS:
+            for row in self._query("concepts_of_kind", [self._kind_class(k)]):
+                if row[0].name.lower() == key:
+                    return self._concept_of(row[0])
+        return None
+
+    def stories(self) -> list[Concept]:
+        return self.concepts("Story")
+
+    def story_text(self, name: str) -> str:
+        """The text of story ``name`` (from ``stories/`` in the KB folder, else ``kb/stories/``)."""
+        c = self._concept_entity(name) if _names.NAME_RE.match(str(name)) else None
+        if c is None or not isinstance(c, self._onto.Story):
+            found = self.concept(name)
+            if found is None or found.kind != "Story":
+                raise NarrobError(f"no story named {str(name)[:80]!r}")
+            c = self._onto[found.name]
+        file_name = c.storyFile
+        if not file_name or not _STORY_FILE.match(file_name):
+            raise NarrobError(f"story {c.name} has no safe story file name ({file_name!r})")
+        for folder in (self.folder / "stories", storage.builtin_kb_dir() / "stories"):
+            path = folder / file_name
+            if path.is_file():
+                return path.read_text(encoding="utf-8")
+        raise NarrobError(f"story {c.name}: its text {file_name} is neither in {self.folder / 'stories'} "
+                          f"nor in {storage.builtin_kb_dir() / 'stories'}")
+
+    def add_concept(self, name: str, kind: str, label: str, description: str, *,
+                    appears_in: Iterable[str] = (), located_in: Iterable[str] = (),
+                    involves: Iterable[str] = (), gestures: Iterable[str] = (),
+                    story_file: str | None = None) -> Concept:
+        """Add a story concept (used by the library generator; unsaved until :meth:`save`)."""
+        _names.check_name(name, "concept name")
+        if self._onto[name] is not None:
+            raise NarrobError(f"the knowledge base already has an entity named {name!r}")
+        cls = self._kind_class(kind)
+        with self._onto:
+            c = cls(name)
+            c.label = [_names.clean_text(label, "concept label", 120)]
+            c.description = _names.clean_text(description, "description", 1000)
+            c.appearsIn = [self._concept_entity(s) for s in appears_in]
+            c.locatedIn = [self._concept_entity(p) for p in located_in]
+            if involves:
+                c.involves = [self._concept_entity(x) for x in involves]
+            c.suggestsGesture = [self._gesture_entity(gname) for gname in gestures]
+            if story_file is not None:
+                c.storyFile = story_file
+        self._dirty = True
+        return self._concept_of(c)
+
+    # ------------------------------------------------------------------ export and checks
+
+    def to_turtle(self) -> str:
+        """The whole knowledge base as Turtle (through rdflib)."""
+        graph = self._world.as_rdflib_graph()
+        graph.bind("narrob", ONTOLOGY_IRI + "#")
+        data = graph.serialize(format="turtle")
+        return data.decode("utf-8") if isinstance(data, bytes) else data
+
+    def integrity(self) -> list[str]:
+        """Problems of the KB's files: missing or altered recordings, stray files; [] when sound."""
+        problems = []
+        named = set()
+        for info in self.gestures():
+            if info.recording is None:
+                problems.append(f"gesture {info.name} has no recording")
+                continue
+            named.add(info.recording)
+            try:
+                rec = self.load_recording(info.name)
+            except NarrobError as exc:
+                problems.append(str(exc))
+                continue
+            if rec.frame_count != info.frame_count:
+                problems.append(f"gesture {info.name}: recording has {rec.frame_count} frames, "
+                                f"the knowledge base says {info.frame_count}")
+            if not info.labels:
+                problems.append(f"gesture {info.name} has no label")
+        if self.recordings_dir.is_dir():
+            for path in sorted(self.recordings_dir.glob("*.json")):
+                if path.name not in named and path.name not in self._doomed:
+                    problems.append(f"stray recording file {path} (no gesture names it)")
+        return problems
+
+    @property
+    def world(self):
+        """The owlready2 World (for the ontology package's own modules: reasoning, tests)."""
+        return self._world
+
+    @property
+    def ontology(self):
+        return self._onto
+
+
+def open_kb(path: str | os.PathLike[str] | None = None, *, lock_timeout_s: float = storage.LOCK_TIMEOUT_S) -> KnowledgeBase:
+    """Open the knowledge base in folder ``path``.
+
+    ``None`` opens the per-user copy (``data_dir()/"kb"``). A missing or empty folder is first
+    filled with a copy of the built-in one (``kb/owl/``), so the shipped files never change.
+    A folder with other files but no ``narrob.owl`` is refused.
+    """
+    folder = Path(path) if path is not None else storage.default_kb_dir()
+    if folder.exists() and not folder.is_dir():
+        raise NarrobError(f"{folder} is not a folder")
+    if folder.resolve() == storage.builtin_owl_dir().resolve() and path is None:
+        raise NarrobError("the per-user knowledge base may not be the built-in folder")
+    if not (folder / storage.OWL_NAME).exists():
+        if folder.exists() and not storage.is_empty_dir(folder):
+            raise NarrobError(f"{folder} is not a knowledge base (no {storage.OWL_NAME}) and not empty")
+        storage.initialise(folder)
+    return KnowledgeBase(folder, lock_timeout_s=lock_timeout_s)

@@ -1,0 +1,85 @@
+"""The SPARQL the knowledge base runs: named queries with bound parameters, and the guard
+for queries a user types.
+
+Every query here is a constant; values (label text, lemma, synset, an emotion or a class)
+are bound through owlready2's ``??1``, ``??2`` parameters and never pasted into the text, so a
+label such as ``"} ; DROP ALL`` is only ever a string literal being compared. Queries are
+prepared once per knowledge base (owlready2 translates them to SQL).
+"""
+
+from __future__ import annotations
+
+import re
+
+from narrob_agent.errors import NarrobError
+from narrob_agent.ontology.schema import NS
+
+PREFIXES = (f"PREFIX narrob: <{NS}>\n"
+            "PREFIX rdf: <http://www.w3.org/1999/02/22-rdf-syntax-ns#>\n"
+            "PREFIX rdfs: <http://www.w3.org/2000/01/rdf-schema#>\n"
+            "PREFIX owl: <http://www.w3.org/2002/07/owl#>\n"
+            "PREFIX xsd: <http://www.w3.org/2001/XMLSchema#>\n")
+
+#: name -> (parameter names in ``??1``, ``??2`` order, query body).
+NAMED: dict[str, tuple[tuple[str, ...], str]] = {
+    # The story annotator's input: every label with its lemma and sense.
+    "labels": ((), """
+        SELECT ?g ?text ?lemma ?synset ?evaluator ?created WHERE {
+          ?g narrob:hasLabel ?l .
+          ?l narrob:labelText ?text ; narrob:evaluator ?evaluator ; narrob:createdAt ?created ;
+             narrob:hasLemma ?m .
+          ?m narrob:lemmaText ?lemma .
+          OPTIONAL { ?m narrob:synsetId ?synset }
+        }"""),
+    "gestures": ((), "SELECT ?g WHERE { ?g a narrob:Gesture }"),  # every gesture is typed Gesture too
+    "gestures_by_label": (("label",), """
+        SELECT DISTINCT ?g WHERE { ?g narrob:hasLabel ?l . ?l narrob:labelText ??1 }"""),
+    "gestures_by_lemma": (("lemma",), """
+        SELECT DISTINCT ?g WHERE { ?g narrob:hasLabel ?l . ?l narrob:hasLemma ?m .
+                                   ?m narrob:lemmaText ??1 }"""),
+    "gestures_by_synset": (("synset",), """
+        SELECT DISTINCT ?g WHERE { ?g narrob:hasLabel ?l . ?l narrob:hasLemma ?m .
+                                   ?m narrob:synsetId ??1 }"""),
+    "gestures_by_type": (("type_class",), "SELECT DISTINCT ?g WHERE { ?g a ??1 }"),
+    "gestures_by_emotion": (("emotion",), "SELECT DISTINCT ?g WHERE { ?g narrob:canExpress ??1 }"),
+    "lemma_individual": (("lemma", "synset"), """
+        SELECT ?m WHERE { ?m narrob:lemmaText ??1 ; narrob:synsetId ??2 }"""),
+    "lemma_individual_no_sense": (("lemma",), """
+        SELECT ?m WHERE { ?m a narrob:Lemma ; narrob:lemmaText ??1 .
+                          FILTER NOT EXISTS { ?m narrob:synsetId ?s } }"""),
+    "recording_files": ((), "SELECT ?r ?f WHERE { ?r narrob:fileName ?f }"),
+    "concepts_of_kind": (("kind_class",), "SELECT ?c WHERE { ?c a ??1 }"),
+    "concept_by_label": (("text",), """
+        SELECT DISTINCT ?c WHERE { ?c a ?k . ?k rdfs:subClassOf narrob:StoryConcept .
+                                   ?c rdfs:label ?l . FILTER(LCASE(STR(?l)) = ??1) }"""),
+    "story_members": (("story",), "SELECT ?c WHERE { ?c narrob:appearsIn ??1 }"),
+    "gestures_suggested_by": (("concept",), "SELECT ?g WHERE { ??1 narrob:suggestsGesture ?g }"),
+}
+
+_UPDATE_WORDS = ("INSERT", "DELETE", "LOAD", "CLEAR", "DROP", "CREATE", "ADD", "MOVE", "COPY",
+                 "WITH", "SERVICE")
+# Strings and IRIs are skipped when looking for keywords: a label may well say "delete".
+_STRINGS = re.compile(r'"""(?:.|\n)*?"""|\'\'\'(?:.|\n)*?\'\'\'|"(?:\\.|[^"\\\n])*"|\'(?:\\.|[^\'\\\n])*\'|<[^<>\s]*>')
+_COMMENT = re.compile(r"#[^\n]*")
+
+
+def read_only(query: str) -> str:
+    """``query`` if it is a SELECT or ASK query; NarrobError for updates or anything else.
+
+    Adds the standard prefixes (``narrob:``, ``rdf:``, ``rdfs:``, ``owl:``, ``xsd:``).
+    """
+    if not isinstance(query, str) or not query.strip():
+        raise NarrobError("query is empty")
+    if len(query) > 20_000:
+        raise NarrobError(f"query is {len(query)} characters long; at most 20000")
+    bare = _COMMENT.sub(" ", _STRINGS.sub(' "" ', query))
+    words = re.findall(r"[A-Za-z_]+", bare)
+    upper = [w.upper() for w in words]
+    for word in _UPDATE_WORDS:
+        if word in upper:
+            raise NarrobError(f"query: {word} is not allowed; `kb query` runs read-only SELECT or ASK queries")
+    body = re.sub(r"(?is)^\s*(?:(?:PREFIX\s+[A-Za-z0-9_-]*:\s*\"\"|BASE\s+\"\")\s*)*", "", bare)
+    head = body.lstrip().split(None, 1)[0].upper() if body.strip() else ""
+    if head not in ("SELECT", "ASK"):
+        raise NarrobError(f"query: starts with {head or 'nothing'!r}; only SELECT and ASK queries are run")
+    return PREFIXES + query

@@ -1,0 +1,146 @@
+"""A knowledge base on disk: its folder, the write lock, atomic saves, initialisation.
+
+A KB folder holds ``narrob.owl`` (RDF/XML, the source of truth Protégé opens),
+``recordings/`` (one JSON file per gesture) and ``.lock``. Writers take an exclusive
+``fcntl.flock`` on ``.lock``; a second writer waits up to a timeout and then gets a clear
+error. Every file is written to a temporary file in the same folder, fsynced and moved into
+place with ``os.replace``, recordings before the ontology that names them, so a reader (or a
+process killed at any moment) sees the previous knowledge base or the new one, never a mix.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import fcntl
+import os
+import shutil
+import tempfile
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+from narrob_agent.errors import NarrobError
+from narrob_agent.paths import builtin_kb_dir, data_dir
+
+OWL_NAME = "narrob.owl"
+RECORDINGS = "recordings"
+LOCK_NAME = ".lock"
+#: Seconds a writer waits for another one before giving up.
+LOCK_TIMEOUT_S = 10.0
+
+
+def builtin_owl_dir() -> Path:
+    """``kb/owl/`` of the checkout: the shipped ontology and its recordings (never written)."""
+    return builtin_kb_dir() / "owl"
+
+
+def default_kb_dir() -> Path:
+    """The per-user knowledge base (a copy of the built-in one made on first use)."""
+    return data_dir() / "kb"
+
+
+@contextlib.contextmanager
+def locked(folder: Path, timeout_s: float = LOCK_TIMEOUT_S) -> Iterator[None]:
+    """Hold the exclusive write lock of the KB in ``folder``; NarrobError after ``timeout_s``."""
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / LOCK_NAME
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        deadline = time.monotonic() + timeout_s
+        while True:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except OSError as exc:
+                if exc.errno not in (errno.EAGAIN, errno.EACCES):
+                    raise
+                if time.monotonic() >= deadline:
+                    holder = os.pread(fd, 32, 0).decode("ascii", "replace").strip() or "?"
+                    raise NarrobError(f"knowledge base {folder} is locked by another process "
+                                      f"(pid {holder}) for more than {timeout_s:g} s; try again "
+                                      f"when it has finished") from None
+                time.sleep(0.02)
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, str(os.getpid()).encode(), 0)
+        yield
+    finally:
+        os.close(fd)  # closing the descriptor releases the flock
+
+
+def signature(path: Path) -> tuple[int, int, int] | None:
+    """What identifies one version of a file (inode, size, mtime); None when missing.
+
+    ``os.replace`` gives every save a new inode, so another process's save is always seen.
+    """
+    try:
+        st = path.stat()
+    except FileNotFoundError:
+        return None
+    return (st.st_ino, st.st_size, st.st_mtime_ns)
+
+
+def fsync_dir(folder: Path) -> None:
+    fd = os.open(folder, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def write_atomic(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a fsynced temporary file and ``os.replace``."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+def save_ontology(onto, path: Path) -> None:
+    """Save ``onto`` as RDF/XML to ``path`` atomically (owlready2 itself writes in place)."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            onto.save(handle, format="rdfxml")
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+        fsync_dir(path.parent)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+def is_empty_dir(folder: Path) -> bool:
+    return folder.is_dir() and not any(p for p in folder.iterdir() if p.name != LOCK_NAME)
+
+
+def initialise(folder: Path, source: Path | None = None) -> None:
+    """Fill an empty or missing ``folder`` with a copy of the built-in KB (``kb/owl/``)."""
+    source = source or builtin_owl_dir()
+    if not (source / OWL_NAME).is_file():
+        raise NarrobError(f"the built-in knowledge base {source / OWL_NAME} is missing; "
+                          f"rebuild it with `python scripts/make_gesture_library.py`")
+    folder.mkdir(parents=True, exist_ok=True)
+    with locked(folder):
+        if (folder / OWL_NAME).exists():  # another process initialised it meanwhile
+            return
+        (folder / RECORDINGS).mkdir(exist_ok=True)
+        for rec in sorted((source / RECORDINGS).glob("*.json")):
+            write_atomic(folder / RECORDINGS / rec.name, rec.read_bytes())
+        fsync_dir(folder / RECORDINGS)
+        # The ontology last: it is what makes the folder a knowledge base.
+        tmp = folder / f".{OWL_NAME}.init.tmp"
+        shutil.copyfile(source / OWL_NAME, tmp)
+        with open(tmp, "rb") as handle:
+            os.fsync(handle.fileno())
+        os.replace(tmp, folder / OWL_NAME)
+        fsync_dir(folder)
