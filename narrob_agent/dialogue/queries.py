@@ -1,0 +1,201 @@
+"""The named, read-only queries that S-AIML's ``<query>`` tag runs.
+
+Each query takes its parameters as bound values (the stars and predicates of a turn) and
+hands them to the knowledge base's own methods or named SPARQL queries; no query text is
+ever built from what a user said. WordNet glosses answer what the ontology does not know.
+
+:data:`QUERIES` is the registry the compiler checks ``<query name=...>`` against (name ->
+parameter names); :class:`KBQueries` runs them against a ``KnowledgeBase``.
+"""
+
+from __future__ import annotations
+
+import logging
+import re
+from collections.abc import Callable
+
+log = logging.getLogger(__name__)
+
+#: query name -> its parameter names.
+QUERIES: dict[str, tuple[str, ...]] = {
+    "stories": (),
+    "story": ("title",),
+    "first_story": (),
+    "gestures": (),
+    "gesture": ("label",),
+    "gesture_labels": ("name",),
+    "concept": ("text",),
+    "concept_kind": ("text",),
+    "concept_story": ("text",),
+    "related": ("text",),
+    "characters": ("story",),
+    "places": ("story",),
+    "objects": ("story",),
+    "gloss": ("word",),
+}
+
+_ARTICLES = re.compile(r"^(?:the|a|an|this|that|these|those|your|my|our|his|her|their)\s+", re.I)
+_MAX_ROWS = 12
+
+
+def strip_article(text: str) -> str:
+    """``the glass slipper`` -> ``glass slipper`` (repeatedly: "the the" is still a user)."""
+    text = " ".join(text.split())
+    while True:
+        new = _ARTICLES.sub("", text)
+        if new == text:
+            return text
+        text = new
+
+
+def _label(item) -> str:
+    for attr in ("label", "title"):
+        value = getattr(item, attr, None)
+        if value:
+            return str(value)
+    return str(getattr(item, "name", item))
+
+
+class KBQueries:
+    """Runs :data:`QUERIES` against a knowledge base (and WordNet for ``gloss``).
+
+    ``kb`` needs the KnowledgeBase methods used here (``gestures``, ``find``, ``concept``,
+    ``concepts``, ``stories``); ``wordnet`` is a WordNet reader or a callable giving one
+    (None: glosses are not looked up).
+    """
+
+    names = QUERIES
+
+    def __init__(self, kb, wordnet: Callable | object | None = None):
+        self.kb = kb
+        self._wordnet = wordnet
+
+    def __call__(self, name: str, params: dict) -> list[str]:
+        if name not in QUERIES:
+            raise KeyError(f"unknown query {name!r}")
+        handler = getattr(self, f"q_{name}")
+        rows = handler(**{k: str(params.get(k, "")) for k in QUERIES[name]})
+        return [str(r) for r in rows][:_MAX_ROWS]
+
+    # -- stories --------------------------------------------------------------------------
+    def _stories(self):
+        return list(self.kb.stories()) if self.kb is not None else []
+
+    def q_stories(self):
+        return [_label(s) for s in self._stories()]
+
+    def q_first_story(self):
+        stories = self._stories()
+        return [str(getattr(stories[0], "name", stories[0]))] if stories else []
+
+    def q_story(self, title):
+        want = strip_article(title).casefold()
+        if not want:
+            return []
+        stories = self._stories()
+        for s in stories:
+            if want in (_label(s).casefold(), str(getattr(s, "name", s)).casefold(),
+                        strip_article(_label(s)).casefold()):
+                return [str(getattr(s, "name", s))]
+        for s in stories:  # "tell me cinderella" finds "Cinderella, or the Little Glass Slipper"
+            if want in _label(s).casefold():
+                return [str(getattr(s, "name", s))]
+        return []
+
+    # -- gestures -------------------------------------------------------------------------
+    def q_gestures(self):
+        if self.kb is None:
+            return []
+        return [g.labels[0] if g.labels else g.name for g in self.kb.gestures()]
+
+    def q_gesture(self, label):
+        if self.kb is None:
+            return []
+        text = strip_article(label).lower()
+        if not text:
+            return []
+        for key in ("label", "lemma"):
+            found = self.kb.find(**{key: text})
+            if found:
+                return [found[0].name]
+        gesture = self.kb.gesture(text) if hasattr(self.kb, "gesture") else None
+        return [gesture.name] if gesture is not None else []
+
+    def q_gesture_labels(self, name):
+        if self.kb is None:
+            return []
+        try:
+            gesture = self.kb.gesture(name)
+        except Exception:  # an unknown name is an empty answer here, not a failure
+            return []
+        return list(gesture.labels) if gesture is not None else []
+
+    # -- concepts -------------------------------------------------------------------------
+    def _concept(self, text):
+        if self.kb is None:
+            return None
+        text = strip_article(text)
+        return self.kb.concept(text) if text else None
+
+    def q_concept(self, text):
+        c = self._concept(text)
+        return [c.description] if c is not None and c.description else []
+
+    def q_concept_kind(self, text):
+        c = self._concept(text)
+        return [c.kind.lower()] if c is not None else []
+
+    def q_concept_story(self, text):
+        c = self._concept(text)
+        if c is None or not c.story:
+            return []
+        story = self.kb.concept(c.story)
+        return [story.label if story is not None else c.story]
+
+    def q_related(self, text):
+        c = self._concept(text)
+        if c is None:
+            return []
+        out = []
+        for name in c.related:
+            other = self.kb.concept(name)
+            out.append(other.label if other is not None else name)
+        return out
+
+    def _kind(self, kind, story):
+        if self.kb is None:
+            return []
+        want = strip_article(story).casefold()
+        rows = []
+        for c in self.kb.concepts(kind):
+            if want:
+                parent = self.kb.concept(c.story) if c.story else None
+                names = {str(c.story).casefold()} | ({parent.label.casefold()} if parent else set())
+                if not any(want == n or want in n for n in names):
+                    continue
+            rows.append(c.label)
+        return rows
+
+    def q_characters(self, story):
+        return self._kind("Character", story)
+
+    def q_places(self, story):
+        return self._kind("Place", story)
+
+    def q_objects(self, story):
+        return self._kind("Object", story)
+
+    # -- WordNet --------------------------------------------------------------------------
+    def q_gloss(self, word):
+        if self._wordnet is None:
+            return []
+        wn = self._wordnet() if callable(self._wordnet) and not hasattr(self._wordnet, "synsets") \
+            else self._wordnet
+        words = strip_article(word).lower().split()
+        if not words or len(words) > 4:
+            return []
+        for candidate in ("_".join(words), words[-1]):
+            synsets = wn.synsets(candidate)
+            if synsets:
+                return [synsets[0].definition()]
+        return []
