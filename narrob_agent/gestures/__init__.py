@@ -1,0 +1,29 @@
+"""The gesture module (paper section 3.1): from a tracked person to Pepper's arms and head.
+
+Sources of skeleton frames (a NiTE stream, JSON lines, Kinect v2/v1 files, built-in demo
+performers) feed a mapping from joint positions to NAOqi angles (Pepper's exact kinematics
+or the paper's equations 1-5), a line-of-best-fit smoother with spike rejection, the
+mirror, and Pepper's joint and velocity limits. On top: the three modes (mimic, pose,
+playback), the records they write and read, and DTW distances between gestures.
+
+>>> from narrob_agent.gestures import open_source, GesturePipeline
+>>> commands = GesturePipeline().run(list(open_source("demo:wave")))   # doctest: +SKIP
+"""
+
+from narrob_agent.gestures.dtw import closest_gesture, dtw_distance, rank_gestures
+from narrob_agent.gestures.filters import Limiter, LineOfBestFit
+from narrob_agent.gestures.mapping import SkeletonMapper, mirror_angles
+from narrob_agent.gestures.modes import TPOSE, mimic, playback, pose, pose_distance
+from narrob_agent.gestures.pipeline import GesturePipeline
+from narrob_agent.gestures.records import (
+    Mode0Frame, Mode1Frame, Recording, load_recording, recording_from_json, recording_to_json, save_recording,
+)
+from narrob_agent.gestures.skeleton import NITE_JOINTS, SkeletonFrame
+from narrob_agent.gestures.sources import open_source
+
+__all__ = [
+    "open_source", "SkeletonFrame", "NITE_JOINTS", "SkeletonMapper", "LineOfBestFit", "Limiter",
+    "GesturePipeline", "mirror_angles", "Recording", "Mode0Frame", "Mode1Frame", "load_recording",
+    "save_recording", "recording_from_json", "recording_to_json", "mimic", "pose", "playback",
+    "pose_distance", "TPOSE", "dtw_distance", "closest_gesture", "rank_gestures",
+]

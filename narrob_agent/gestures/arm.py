@@ -78,45 +78,53 @@ class BodySize:
         return BodySize(*(v * factor for v in self.__dict__.values()))
 
 
-def skeleton_points(angles12: np.ndarray, size: BodySize = BodySize(), body_yaw_rad=0.0, body_lean_rad=0.0,
-                    origin_m=(0.0, 0.0, 2.3), head_lift_rad=None) -> np.ndarray:
-    """Skeleton positions (n, 15, 3) in the camera frame from arm angles.
+def skeleton_from_directions(u_left, f_left, u_right, f_right, size: BodySize = BodySize(), body_yaw_rad=0.0,
+                             body_lean_rad=0.0, origin_m=(0.0, 0.0, 2.3)) -> np.ndarray:
+    """Skeleton positions (n, 15, 3) in the camera frame from unit arm directions in the body frame.
 
-    ``angles12`` is (n, 12) in the record order (LeftArm 5, RightArm 5, Head 2). Head yaw
-    does not move the head point (it turns about the neck axis); it is carried by the head
-    orientation, see :func:`head_quaternions`. ``body_yaw_rad`` turns the whole person
-    about the vertical (positive: the person turns to their left), ``body_lean_rad`` leans
-    them forward; ``origin_m`` is the torso point in the camera frame.
+    ``u_*`` are the upper-arm and ``f_*`` the forearm directions (n, 3), body frame X
+    forward, Y the person's left, Z up. ``body_yaw_rad`` turns the whole person about the
+    vertical (positive: to their left), ``body_lean_rad`` leans them forward, ``origin_m``
+    (3,) or (n, 3) is the torso point in the camera frame.
     """
-    from narrob_agent.gestures.skeleton import J  # local import: skeleton imports nothing from here
+    from narrob_agent.gestures.skeleton import J  # local import keeps the modules independent
 
-    a = np.atleast_2d(np.asarray(angles12, dtype=float))
-    n = len(a)
+    arms = [np.atleast_2d(np.asarray(v, dtype=float)) for v in (u_left, f_left, u_right, f_right)]
+    n = max(len(a) for a in arms)
+    arms = [np.broadcast_to(a / np.linalg.norm(a, axis=-1, keepdims=True), (n, 3)) for a in arms]
     pts = np.zeros((n, 15, 3))
     s = size
     neck = np.array([0.0, 0.0, s.torso_to_neck_m])
-    pts[:, J.TORSO] = 0.0
     pts[:, J.NECK] = neck
     pts[:, J.HEAD] = neck + [0.0, 0.0, s.neck_to_head_m]
-    for side, sign, cols in (("LEFT", 1.0, slice(0, 5)), ("RIGHT", -1.0, slice(5, 10))):
-        q = a[:, cols]
-        u, f = arm_directions(q[:, 0], q[:, 1], q[:, 2], q[:, 3])
+    for side, sign, u, f in (("LEFT", 1.0, arms[0], arms[1]), ("RIGHT", -1.0, arms[2], arms[3])):
         shoulder = neck + [0.0, sign * s.shoulder_half_width_m, -0.03]
         elbow = shoulder + s.upper_arm_m * u
-        hand = elbow + s.forearm_m * f
         pts[:, getattr(J, f"{side}_SHOULDER")] = shoulder
         pts[:, getattr(J, f"{side}_ELBOW")] = elbow
-        pts[:, getattr(J, f"{side}_HAND")] = hand
+        pts[:, getattr(J, f"{side}_HAND")] = elbow + s.forearm_m * f
         hip = np.array([0.0, sign * s.hip_half_width_m, -s.torso_to_hip_m])
         pts[:, getattr(J, f"{side}_HIP")] = hip
         pts[:, getattr(J, f"{side}_KNEE")] = hip - [0.0, 0.0, s.thigh_m]
         pts[:, getattr(J, f"{side}_FOOT")] = hip - [0.0, 0.0, s.thigh_m + s.shin_m]
     yaw = np.broadcast_to(np.asarray(body_yaw_rad, dtype=float), (n,))
     lean = np.broadcast_to(np.asarray(body_lean_rad, dtype=float), (n,))
-    turn = _rz(yaw) @ _ry(lean)                      # body -> world-upright body
-    world = np.einsum("nij,nkj->nki", BODY_TO_CAMERA @ turn, pts)
-    return world + np.asarray(origin_m, dtype=float).reshape(-1, 1, 3) if np.ndim(origin_m) > 1 \
-        else world + np.asarray(origin_m, dtype=float)
+    turn = BODY_TO_CAMERA @ _rz(yaw) @ _ry(lean)        # body -> camera, per frame
+    world = np.einsum("nij,nkj->nki", turn, pts)
+    return world + np.broadcast_to(np.asarray(origin_m, dtype=float), (n, 3))[:, None, :]
+
+
+def skeleton_points(angles12: np.ndarray, size: BodySize = BodySize(), body_yaw_rad=0.0, body_lean_rad=0.0,
+                    origin_m=(0.0, 0.0, 2.3)) -> np.ndarray:
+    """Skeleton positions (n, 15, 3) in the camera frame from arm angles (n, 12), record order.
+
+    Head yaw does not move the head point (the head turns about the neck axis); it is
+    carried by the head orientation, see :func:`head_quaternions`.
+    """
+    a = np.atleast_2d(np.asarray(angles12, dtype=float))
+    uL, fL = arm_directions(a[:, 0], a[:, 1], a[:, 2], a[:, 3])
+    uR, fR = arm_directions(a[:, 5], a[:, 6], a[:, 7], a[:, 8])
+    return skeleton_from_directions(uL, fL, uR, fR, size, body_yaw_rad, body_lean_rad, origin_m)
 
 
 def head_quaternions(head_yaw_rad, body_yaw_rad=0.0) -> np.ndarray:

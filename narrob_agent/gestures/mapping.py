@@ -7,8 +7,8 @@ Two variants, both vectorised over (n, 15, 3) batches:
   for a person facing it are -z, -x, +y), each upper arm and forearm is expressed in it and
   inverted through the chain pitch(Y) -> roll(Z) -> elbow yaw(X') -> elbow roll(Z'). Head yaw
   comes from the head's orientation quaternion when its confidence allows (positions alone
-  cannot see it). Where an angle is undefined (shoulder pitch with the arm straight out
-  sideways, elbow yaw with the arm straight) the previous value is held.
+  cannot see it). Where an angle is undefined, shoulder pitch with the arm straight out
+  sideways fades to 0 and elbow yaw with the arm straight holds its previous value.
 - ``paper``: equations 1-5 exactly as printed, in the camera frame (the right arm by the
   paper's "same with some signs changed", i.e. the left-arm equations on the mirrored
   skeleton, mirrored back). ``docs/mapping.md`` measures where it disagrees with Pepper.
@@ -124,13 +124,14 @@ class SkeletonMapper:
     min_orientation_confidence : the head quaternion is used at or above this confidence;
         otherwise head yaw is 0 (positions cannot show it).
     singular_roll_rad : with |shoulder roll| above this the arm points almost straight
-        sideways and shoulder pitch is undefined; the exact variant holds the last pitch.
+        sideways and shoulder pitch is undefined; the exact variant fades it to 0 over the
+        next 0.1 rad (stateless, continuous; elbow yaw compensates).
     straight_elbow_rad : with the elbow bent less than this, elbow yaw is undefined; held.
     """
 
     def __init__(self, variant: str = "exact", wrist_yaw_rad: float = 0.0, head_pitch: str = "zero",
                  min_confidence: float = MIN_CONFIDENCE, min_orientation_confidence: float = 0.5,
-                 singular_roll_rad: float = 1.45, straight_elbow_rad: float = 0.15):
+                 singular_roll_rad: float = 1.40, straight_elbow_rad: float = 0.15):
         self.variant = variant
         self.wrist_yaw_rad = wrist_yaw_rad
         self.head_pitch = head_pitch
@@ -209,10 +210,12 @@ class SkeletonMapper:
             f = _unit(np.einsum("nij,nj->ni", R, pos[:, h_i] - pos[:, e_i]))
             roll = np.arcsin(np.clip(u[:, 1], -1.0, 1.0))
             pitch = np.arctan2(-u[:, 2], u[:, 0])
-            # Arm straight out sideways: the pitch axis and the arm coincide, pitch is noise.
-            singular = ~(np.abs(roll) <= self.singular_roll_rad)
-            prev = None if previous is None else previous[base]
-            pitch = _hold(pitch, singular | ~np.isfinite(pitch), prev)
+            # Arm straight out sideways: the pitch axis and the arm nearly coincide and pitch
+            # is noise. Fade it to 0 (the paper's choice, right for a T-pose) across
+            # [singular_roll_rad, +0.1]; elbow yaw below is computed with the pitch actually
+            # used, so the forearm still points where the person's does.
+            fade = np.clip((np.abs(roll) - self.singular_roll_rad) / 0.1, 0.0, 1.0)
+            pitch = np.where(np.isfinite(pitch), pitch * (1.0 - fade * fade * (3 - 2 * fade)), pitch)
             # Forearm in the upper-arm frame: undo pitch (about Y) then roll (about Z).
             cp, sp, cr, sr = np.cos(pitch), np.sin(pitch), np.cos(roll), np.sin(roll)
             fx1 = cp * f[:, 0] - sp * f[:, 2]
