@@ -418,7 +418,8 @@ class KnowledgeBase:
             r.mirrored = bool(rec.mirror)
             r.label = [f"recording {file_name}"]
             g.hasRecording = r
-            g.canExpress = list(dict.fromkeys(emotion_entities))
+            for emo in dict.fromkeys(emotion_entities):  # one by one: keeps the file's order stable
+                g.canExpress.append(emo)
             g.label = [clean or name]
             if description:
                 g.comment = [_names.clean_text(description, "description", 500)]
@@ -484,7 +485,11 @@ class KnowledgeBase:
     def set_emotions(self, name: str, emotions: Iterable[str]) -> GestureInfo:
         """Replace the emotions gesture ``name`` can express."""
         g = self._gesture_entity(name)
-        g.canExpress = list(dict.fromkeys(self._emotion(e) for e in emotions))
+        wanted = list(dict.fromkeys(self._emotion(e) for e in emotions))
+        for emo in list(g.canExpress):
+            g.canExpress.remove(emo)
+        for emo in wanted:
+            g.canExpress.append(emo)
         self._changed(g.name)
         return self.gesture(g.name)
 
@@ -653,11 +658,16 @@ class KnowledgeBase:
             c = cls(name)
             c.label = [_names.clean_text(label, "concept label", 120)]
             c.description = _names.clean_text(description, "description", 1000)
-            c.appearsIn = [self._concept_entity(s) for s in appears_in]
-            c.locatedIn = [self._concept_entity(p) for p in located_in]
-            if involves:
-                c.involves = [self._concept_entity(x) for x in involves]
-            c.suggestsGesture = [self._gesture_entity(gname) for gname in gestures]
+            # Appended one by one: assigning a list goes through a set, and the file's order
+            # (and so the generated narrob.owl) would change from run to run.
+            for s in appears_in:
+                c.appearsIn.append(self._concept_entity(s))
+            for p in located_in:
+                c.locatedIn.append(self._concept_entity(p))
+            for x in involves:
+                c.involves.append(self._concept_entity(x))
+            for gname in gestures:
+                c.suggestsGesture.append(self._gesture_entity(gname))
             if story_file is not None:
                 c.storyFile = story_file
         self._dirty = True
