@@ -1,0 +1,222 @@
+"""``narrob mimic | pose | playback | compare | map``: the gesture module on the command line.
+
+A thin layer over :mod:`narrob_agent.gestures`; the simulated Pepper (MuJoCo) is imported
+inside the commands that drive it, so ``narrob --help`` stays fast.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import click
+
+from narrob_agent.errors import NarrobError
+
+_SOURCE_HELP = ("Skeleton source SCHEME:ARG: nite:PATH|- (NiTE binary stream), jsonl:PATH, kinect2:PATH, "
+                "kinect1:PATH, demo:NAME (wave, come-here, arms-up, t-pose, point, rest).")
+
+
+def _sim():
+    try:
+        from narrob_agent.robot.sim import SimPepper
+    except ImportError as exc:  # pragma: no cover - depends on the robot package being present
+        raise NarrobError(f"the simulated robot is not available ({exc})") from None
+    return SimPepper()
+
+
+class _VideoHook:
+    """Renders the robot at each frame of the gesture (at most ``fps`` frames a second)."""
+
+    def __init__(self, path: str | None, fps: float = 30.0, width: int = 640, height: int = 480):
+        self.path, self.fps, self.width, self.height = path, fps, width, height
+        self.frames: list = []
+        self._next_t = 0.0
+
+    def __call__(self, robot, t_s: float) -> None:
+        if self.path is None or t_s + 1e-9 < self._next_t:
+            return
+        self.frames.append(robot.render(self.width, self.height))
+        self._next_t = t_s + 1.0 / self.fps
+
+    def write(self) -> None:
+        if self.path is None:
+            return
+        if not self.frames:
+            raise NarrobError(f"{self.path}: no frames to write")
+        try:
+            from narrob_agent.robot.video import write_video
+        except ImportError:
+            write_video = _write_video
+        write_video(self.path, self.frames, self.fps)
+        click.echo(f"video: {self.path} ({len(self.frames)} frames)", err=True)
+
+
+def _write_video(path, frames, fps):
+    """Fallback MP4/GIF writer (imageio + imageio-ffmpeg), atomic."""
+    import os
+    import tempfile
+    from pathlib import Path
+
+    import imageio.v2 as imageio
+
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=target.suffix or ".mp4", dir=target.parent)
+    os.close(fd)
+    try:
+        imageio.mimwrite(tmp, frames, fps=fps)
+        os.replace(tmp, target)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+@click.command("map")
+@click.option("--source", "source_spec", required=True, help=_SOURCE_HELP)
+@click.option("-o", "--output", type=click.Path(dir_okay=False), help="Write the JSON lines here (atomically).")
+@click.option("--mirror", is_flag=True, help="Mirror the angles (arms swapped).")
+@click.option("--variant", type=click.Choice(["exact", "paper"]), default="exact", show_default=True,
+              help="Pepper's exact kinematics, or the paper's equations 1-5 as printed.")
+@click.option("--filter-k", type=int, default=5, show_default=True, help="Line-of-best-fit window (1: off).")
+@click.option("--raw", is_flag=True, help="No smoothing, no spike rejection, no velocity limit (joint limits stay).")
+def map_cmd(source_spec: str, output: str | None, mirror: bool, variant: str, filter_k: int, raw: bool) -> None:
+    """Map a skeleton source to Pepper joint angles: one JSON line per input frame (radians)."""
+    from narrob_agent.gestures import GesturePipeline, SkeletonMapper, open_source
+    from narrob_agent.gestures.records import RECORD_JOINTS
+    from narrob_agent.gestures.skeleton import stack_frames
+
+    source = open_source(source_spec, keep_untracked=True)
+    pipe = GesturePipeline(SkeletonMapper(variant), filter_k=1 if raw else filter_k,
+                           spike_rad=None if raw else 0.5, mirror=mirror, velocity_limits=not raw)
+    live = source_spec.startswith("nite:")
+    lines: list[str] = []
+    out = None if output else sys.stdout
+
+    def emit(t_s: float, angles, tracked: bool) -> None:
+        row = {"t_s": round(float(t_s), 6), "tracked": bool(tracked)}
+        row.update({name: round(float(v), 6) for name, v in zip(RECORD_JOINTS, angles)})
+        line = json.dumps(row)
+        if out is not None:
+            out.write(line + "\n")
+            out.flush() if live else None
+        else:
+            lines.append(line)
+
+    if live:  # a stream: answer frame by frame
+        for frame in source:
+            angles, tracked = pipe.step(frame)
+            emit(frame.t_s, angles, tracked)
+    else:
+        t, pos, quat, conf, oconf = stack_frames(source)
+        commands = pipe.run(times_s=t, positions_m=pos, quaternions=quat, position_confidence=conf,
+                            orientation_confidence=oconf)
+        for i in range(len(t)):
+            emit(t[i], commands.angles_rad[i], commands.tracked[i])
+    if output:
+        from narrob_agent.fileio import atomic_write_text
+
+        atomic_write_text(output, "".join(line + "\n" for line in lines))
+    click.echo(source.summary(), err=True)
+
+
+@click.command()
+@click.option("--source", "source_spec", required=True, help=_SOURCE_HELP)
+@click.option("--mirror", is_flag=True, help="Mirror the user (and record the mirrored movement).")
+@click.option("--record", type=click.Path(dir_okay=False), help="Record the angles sent to the robot (JSON).")
+@click.option("--video", type=click.Path(dir_okay=False), help="Render the robot to a video (MP4).")
+@click.option("--variant", type=click.Choice(["exact", "paper"]), default="exact", show_default=True)
+@click.option("--realtime", is_flag=True, help="Keep the simulation at wall-clock pace.")
+@click.option("--checkpoint-s", type=float, default=2.0, show_default=True,
+              help="Rewrite the recording (atomically) every this many seconds of gesture.")
+def mimic(source_spec, mirror, record, video, variant, realtime, checkpoint_s) -> None:
+    """Mode 0: the simulated Pepper follows the user."""
+    import numpy as np
+
+    from narrob_agent.gestures import GesturePipeline, SkeletonMapper, mimic as run_mimic, open_source
+
+    source = open_source(source_spec)
+    hook = _VideoHook(video)
+    with _sim() as robot:
+        result = run_mimic(source, robot, mirror=mirror, record=record,
+                           pipeline=GesturePipeline(SkeletonMapper(variant), mirror=mirror),
+                           on_frame=hook if video else None, realtime=realtime, checkpoint_s=checkpoint_s)
+        hook.write()
+    lat = result.latencies_s * 1e3
+    stats = (f"latency frame->command p50 {np.percentile(lat, 50):.3f} ms, p99 {np.percentile(lat, 99):.3f} ms"
+             if len(lat) else "no frames")
+    click.echo(f"{result.source_summary}; {result.frames_sent} commands sent; {stats}")
+    if record and result.recording is not None:
+        click.echo(f"recorded {result.recording.frame_count} frames to {record}")
+
+
+@click.command()
+@click.option("--source", "source_spec", required=True, help=_SOURCE_HELP)
+@click.option("--pose", "pose_spec", default="tpose", show_default=True,
+              help="tpose, or a JSON file: {LA_jpos, RA_jpos, Hjpos}, joint names, or a recording (last frame).")
+@click.option("--mirror", is_flag=True, help="The user copies the mirror image of the shown pose.")
+@click.option("--record", type=click.Path(dir_okay=False), help="Record the distances per frame (JSON).")
+@click.option("--threshold", multiple=True, metavar="PART=VALUE",
+              help="Pass threshold of a part (Error_Head, Error_Left_Arm_Shoulder, ...); repeatable.")
+def pose(source_spec, pose_spec, mirror, record, threshold) -> None:
+    """Mode 1: Pepper shows a pose and measures how close the user comes."""
+    from narrob_agent.gestures import TPOSE, open_source, pose as run_pose
+    from narrob_agent.gestures.modes import load_pose
+    from narrob_agent.gestures.records import ERROR_FIELDS
+
+    target = dict(TPOSE) if pose_spec == "tpose" else load_pose(pose_spec)
+    limits = {}
+    for item in threshold:
+        part, sep, value = item.partition("=")
+        try:
+            limits[part] = float(value)
+        except ValueError:
+            raise NarrobError(f"--threshold {item!r}: expected PART=NUMBER") from None
+        if not sep:
+            raise NarrobError(f"--threshold {item!r}: expected PART=NUMBER")
+    with _sim() as robot:
+        result = run_pose(open_source(source_spec), robot, target=target, mirror=mirror, thresholds=limits,
+                          record=record)
+    best = result.best
+    for name, value in zip(ERROR_FIELDS, best):
+        click.echo(f"{name:<26} best {value:.4f}  threshold {result.thresholds[name]:.4f}")
+    if result.first_pass_s is None:
+        click.echo(f"not passed ({len(result.distances)} frames)")
+    else:
+        click.echo(f"passed at {result.first_pass_s:.2f} s ({int(result.passed.sum())} of "
+                   f"{len(result.passed)} frames pass)")
+
+
+@click.command()
+@click.argument("recording", type=click.Path(dir_okay=False))
+@click.option("--video", type=click.Path(dir_okay=False), help="Render the robot to a video (MP4).")
+@click.option("--realtime", is_flag=True, help="Keep the simulation at wall-clock pace.")
+def playback(recording, video, realtime) -> None:
+    """Mode 2: replay a recorded gesture on the simulated Pepper with its own timing."""
+    from narrob_agent.gestures import load_recording, playback as run_playback
+
+    rec = load_recording(recording)
+    hook = _VideoHook(video)
+    with _sim() as robot:
+        result = run_playback(rec, robot, on_frame=hook if video else None, realtime=realtime)
+        hook.write()
+    click.echo(f"played {result.frames_played} frames over {result.duration_s:.2f} s; "
+               f"final error {result.final_error_rad:.4f} rad")
+
+
+@click.command()
+@click.argument("a", type=click.Path(dir_okay=False))
+@click.argument("b", nargs=-1, required=True, type=click.Path(dir_okay=False))
+def compare(a, b) -> None:
+    """DTW distance between recording A and B (or, with several B, which is closest)."""
+    import math
+
+    from narrob_agent.gestures import load_recording, rank_gestures
+
+    query = load_recording(a)
+    library = {path: load_recording(path) for path in b}
+    for name, dist in rank_gestures(query, library):
+        click.echo(f"{dist:.4f} rad ({math.degrees(dist):.1f} deg)  {name}")
+
+
+COMMANDS = [map_cmd, mimic, pose, playback, compare]
