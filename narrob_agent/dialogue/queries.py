@@ -14,6 +14,8 @@ import logging
 import re
 from collections.abc import Callable
 
+from narrob_agent.errors import NarrobError
+
 log = logging.getLogger(__name__)
 
 #: query name -> its parameter names.
@@ -69,6 +71,7 @@ class KBQueries:
     def __init__(self, kb, wordnet: Callable | object | None = None):
         self.kb = kb
         self._wordnet = wordnet
+        self._all_concepts = None  # the story domain, read once (the dialogue never changes it)
 
     def __call__(self, name: str, params: dict) -> list[str]:
         if name not in QUERIES:
@@ -132,10 +135,26 @@ class KBQueries:
 
     # -- concepts -------------------------------------------------------------------------
     def _concept(self, text):
+        """The concept a user means: its label or name, with or without articles, or the
+        one concept whose label holds all the words ("the kitten" -> "Milo the kitten")."""
         if self.kb is None:
             return None
-        text = strip_article(text)
-        return self.kb.concept(text) if text else None
+        bare = strip_article(text)
+        if not bare:
+            return None
+        for candidate in (text, bare, f"the {bare}"):
+            found = self.kb.concept(candidate)
+            if found is not None:
+                return found
+        if self._all_concepts is None:
+            self._all_concepts = list(self.kb.concepts())
+        want = bare.casefold().split()
+        exact = [c for c in self._all_concepts if strip_article(c.label).casefold().split() == want]
+        if exact:
+            return exact[0]
+        partial = [c for c in self._all_concepts
+                   if all(w in strip_article(c.label).casefold().split() for w in want)]
+        return partial[0] if len(partial) == 1 else None
 
     def q_concept(self, text):
         c = self._concept(text)
@@ -189,8 +208,12 @@ class KBQueries:
     def q_gloss(self, word):
         if self._wordnet is None:
             return []
-        wn = self._wordnet() if callable(self._wordnet) and not hasattr(self._wordnet, "synsets") \
-            else self._wordnet
+        try:
+            wn = self._wordnet() if callable(self._wordnet) and not hasattr(self._wordnet, "synsets") \
+                else self._wordnet
+        except NarrobError as exc:  # WordNet not set up: no gloss, and say why in the log
+            log.warning("no WordNet for glosses: %s", exc)
+            return []
         words = strip_article(word).lower().split()
         if not words or len(words) > 4:
             return []
