@@ -80,6 +80,7 @@ class KnowledgeBase:
         self._info: dict[str, GestureInfo] = {}
         self._pending: dict[str, bytes] = {}   # recording file name -> bytes to write on save
         self._doomed: set[str] = set()         # recording files to delete after the next save
+        self._files: set[str] | None = None   # recording file names the ontology uses
         self._dirty = False
         self._signature = None
         if self.owl_path.exists():
@@ -326,11 +327,11 @@ class KnowledgeBase:
     # ------------------------------------------------------------------ changes
 
     def _recording_taken(self, file_name: str) -> bool:
-        if file_name in self._pending:
+        if self._files is None:  # the names in the ontology, read once and kept up to date
+            self._files = {row[1] for row in self._query("recording_files")}
+        if file_name in self._pending or file_name in self._files:
             return True
-        if file_name not in self._doomed and (self.recordings_dir / file_name).exists():
-            return True
-        return any(row[1] == file_name for row in self._query("recording_files"))
+        return file_name not in self._doomed and (self.recordings_dir / file_name).exists()
 
     def _coerce_recording(self, recording):
         from narrob_agent.gestures.records import Recording, recording_from_json
@@ -425,6 +426,8 @@ class KnowledgeBase:
                 g.comment = [_names.clean_text(description, "description", 500)]
         self._pending[file_name] = data
         self._doomed.discard(file_name)
+        if self._files is not None:
+            self._files.add(file_name)
         self._changed(name)
         if clean is not None:
             self.add_label(name, clean, evaluator=evaluator, synset=synset, created=created)
@@ -544,6 +547,8 @@ class KnowledgeBase:
             if file_name:
                 if self._pending.pop(file_name, None) is None:
                     self._doomed.add(file_name)
+                if self._files is not None:
+                    self._files.discard(file_name)
         destroy_entity(g)
         # A lemma no other label uses goes too, so the ontology does not fill with strays.
         for lem in lemmas:

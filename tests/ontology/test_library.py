@@ -1,0 +1,119 @@
+"""The built-in library: what annotation and the chatbot rely on out of the box."""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from narrob_agent.gestures.records import RECORD_JOINTS
+from narrob_agent.ontology import EMOTIONS, GESTURE_TYPES, open_kb
+from narrob_agent.ontology.library import DESIGNS, FPS, build_library
+from narrob_agent.ontology.storage import builtin_owl_dir
+from narrob_agent.paths import builtin_kb_dir
+from narrob_agent.robot.joints import JOINT_LIMITS, VELOCITY_LIMITS
+
+# The words the issue asks the starting library to cover (one of each group at least).
+REQUIRED = [("hello", "wave"), ("come here",), ("thunder",), ("hear", "listen"), ("cry",), ("point",),
+            ("bow",), ("yes",), ("no",), ("think",), ("big",), ("small",), ("stop",), ("follow",)]
+
+
+def test_library_covers_the_required_meanings(builtin_kb):
+    gestures = builtin_kb.gestures()
+    assert len(gestures) >= 15
+    for words in REQUIRED:
+        assert any(builtin_kb.find(label=w) for w in words), f"no gesture labelled {words}"
+    assert [g.name for g in builtin_kb.find(lemma="cry")] == ["CryGesture"]
+    assert [g.name for g in builtin_kb.find(label="come here")] == ["ComeHereGesture"]
+    assert builtin_kb.gesture("ComeHereGesture").synsets[0] == "come.v.01"
+
+
+def test_every_gesture_is_typed_labelled_and_has_emotions(builtin_kb):
+    for g in builtin_kb.gestures():
+        assert g.types and set(g.types) <= set(GESTURE_TYPES), g
+        assert g.emotions and set(g.emotions) <= set(EMOTIONS), g
+        assert g.labels and g.lemmas and g.recording, g
+    assert "sadness" in builtin_kb.gesture("CryGesture").emotions
+    assert {"fear", "anger"} <= set(builtin_kb.gesture("ThunderGesture").emotions)
+    assert {g.name for g in builtin_kb.find(type="deictic")} >= {"PointGesture", "FollowGesture"}
+
+
+def test_labels_list_is_the_annotators_input(builtin_kb):
+    labels = builtin_kb.labels()
+    assert len(labels) >= 2 * len(builtin_kb.gestures())
+    cry = [lab for lab in labels if lab.gesture == "CryGesture" and lab.text == "cry"]
+    assert {lab.evaluator for lab in cry} == {"designer-a", "designer-b"}
+    assert all(lab.lemma == "cry" and lab.synset == "shout.v.02" for lab in cry)
+    agreement = builtin_kb.agreement("CryGesture")
+    assert agreement[0].lemma == "cry" and agreement[0].share == 1.0
+
+
+@pytest.mark.parametrize("design", DESIGNS, ids=lambda d: d.name)
+def test_recordings_are_smooth_within_limits_and_checksummed(builtin_kb, design):
+    rec = builtin_kb.load_recording(design.name)
+    angles, times = rec.angles(), rec.times_s
+    assert 1.5 <= rec.duration_s <= 3.3
+    assert np.allclose(np.diff(times)[:-1], 1 / FPS, atol=1e-5)
+    for col, joint in enumerate(RECORD_JOINTS):
+        lo, hi = JOINT_LIMITS[joint]
+        assert lo - 1e-9 <= angles[:, col].min() and angles[:, col].max() <= hi + 1e-9, joint
+        speed = np.abs(np.diff(angles[:, col])) / np.diff(times)
+        assert speed.max() <= VELOCITY_LIMITS[joint], joint
+    assert np.allclose(angles[0], angles[-1])  # starts and ends at rest
+    assert np.ptp(angles, axis=0).max() > 0.2  # it moves
+    path = builtin_kb.recording_file(design.name)
+    info = builtin_kb.gesture(design.name)
+    assert info.frame_count == rec.frame_count
+    assert hashlib.sha256(path.read_bytes()).hexdigest() == builtin_kb.ontology[design.name].hasRecording.sha256
+
+
+def test_generator_reproduces_the_shipped_files(tmp_path: Path):
+    build_library(tmp_path / "kb")
+    shipped = builtin_owl_dir()
+    assert (tmp_path / "kb" / "narrob.owl").read_bytes() == (shipped / "narrob.owl").read_bytes()
+    built = sorted(p.name for p in (tmp_path / "kb" / "recordings").glob("*.json"))
+    assert built == sorted(p.name for p in (shipped / "recordings").glob("*.json"))
+    for name in built:
+        assert (tmp_path / "kb" / "recordings" / name).read_bytes() == (shipped / "recordings" / name).read_bytes()
+
+
+def test_story_domain(builtin_kb):
+    stories = builtin_kb.stories()
+    assert len(stories) >= 3
+    for story in stories:
+        text = builtin_kb.story_text(story.name)
+        assert 300 <= len(text.split()) <= 600
+        members = [c for c in builtin_kb.concepts() if c.story == story.name]
+        assert {c.kind for c in members} == {"Character", "Place", "Object", "Event"}
+        assert all(c.description for c in members)
+    storm = builtin_kb.concept("the storm")
+    assert storm.kind == "Event" and storm.story == "StormAtGreywater"
+    assert "ThunderGesture" in storm.related and "KingAldric" in storm.related
+    assert builtin_kb.concept("KINGALDRIC").label == "King Aldric"
+    assert "TheStorm" in builtin_kb.concept("King Aldric").related  # the inverse of involves
+    assert builtin_kb.concept("no such thing") is None
+    assert {c.name for c in builtin_kb.concepts("Character")} >= {"Pip", "Milo", "Mira"}
+
+
+def test_stories_use_the_gesture_words():
+    words = " ".join(p.read_text().lower() for p in (builtin_kb_dir() / "stories").glob("*.txt"))
+    for w in ("cry", "thunder", "hear", "wave", "come here", "bow", "big", "small", "stop", "follow",
+              "point", "think"):
+        assert w in words, w
+
+
+def test_the_shipped_files_are_never_written(tmp_path: Path, monkeypatch):
+    shipped = builtin_owl_dir()
+    before = {p: p.read_bytes() for p in shipped.rglob("*") if p.is_file()}
+    import narrob_agent.ontology.storage as storage
+
+    monkeypatch.setattr(storage, "data_dir", lambda: tmp_path / "user")
+    kb = open_kb()  # the per-user copy
+    assert kb.folder == tmp_path / "user" / "kb"
+    kb.add_label("CryGesture", "sob", evaluator="tester")
+    kb.remove("WaveGesture")
+    kb.save()
+    assert open_kb().find(label="sob")[0].name == "CryGesture"
+    assert {p: p.read_bytes() for p in shipped.rglob("*") if p.is_file()} == before
