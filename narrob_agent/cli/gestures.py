@@ -66,6 +66,7 @@ def _write_video(path, frames, fps):
     os.close(fd)
     try:
         imageio.mimwrite(tmp, frames, fps=fps)
+        os.chmod(tmp, 0o644)
         os.replace(tmp, target)
     finally:
         if os.path.exists(tmp):
@@ -88,7 +89,7 @@ def map_cmd(source_spec: str, output: str | None, mirror: bool, variant: str, fi
 
     source = open_source(source_spec, keep_untracked=True)
     pipe = GesturePipeline(SkeletonMapper(variant), filter_k=1 if raw else filter_k,
-                           spike_rad=None if raw else 0.5, mirror=mirror, velocity_limits=not raw)
+                           spike_m=None if raw else 0.15, mirror=mirror, velocity_limits=not raw)
     live = source_spec.startswith("nite:")
     lines: list[str] = []
     out = None if output else sys.stdout

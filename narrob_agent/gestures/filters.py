@@ -3,9 +3,9 @@
 :class:`LineOfBestFit` is the paper's smoother: per signal, the least-squares line through
 the last ``k`` samples, read at the newest time (the tangent the signal would have without
 its Gaussian noise). Before a sample enters the window it is checked against the line's
-prediction: a jump larger than ``spike_rad`` is a Kinect "spike" (a joint guessed wrong)
-and is replaced by the prediction, up to ``max_rejections`` frames in a row; a jump that
-lasts longer is a real fast movement and the window restarts from it.
+prediction: a jump larger than ``spike_threshold`` is a Kinect "spike" (a joint guessed wrong)
+and is replaced by the last good sample, up to ``max_rejections`` frames in a row; a jump
+that lasts longer is a real fast movement and the window restarts from it.
 
 :class:`Limiter` enforces Pepper's joint limits and velocity limits, and holds the last
 value for anything not finite, so nothing out of range or NaN is ever sent.
@@ -42,17 +42,22 @@ class LineOfBestFit:
     Parameters
     ----------
     k : samples in the window (the paper's k); 1 switches smoothing off.
-    spike_rad : a sample further than this from the window's prediction is a spike
-        (None: no spike rejection).
+    spike_threshold : a sample further than this from the window's prediction is a spike
+        (None: no spike rejection). The unit is the signals' (radians for angles, metres
+        when the pipeline cleans joint positions).
     max_rejections : after this many spikes in a row the new level is accepted.
+    group_size : signals are checked for spikes in consecutive groups of this size, by the
+        length of the group's deviation (3 for x, y, z of each joint).
     """
 
-    def __init__(self, k: int = 5, spike_rad: float | None = 0.5, max_rejections: int = 3):
+    def __init__(self, k: int = 5, spike_threshold: float | None = None, max_rejections: int = 2,
+                 group_size: int = 1):
         if int(k) < 1:
             raise NarrobError(f"line of best fit: k must be at least 1, not {k}")
         self.k = int(k)
-        self.spike_rad = spike_rad
+        self.spike_threshold = spike_threshold
         self.max_rejections = max_rejections
+        self.group_size = int(group_size)
         self.reset()
 
     def reset(self) -> "LineOfBestFit":
@@ -62,26 +67,35 @@ class LineOfBestFit:
         self.spikes_ = 0
         return self
 
-    def update(self, t_s: float, values: Sequence[float] | np.ndarray) -> np.ndarray:
-        """Add one sample of every signal; return the smoothed values at ``t_s``."""
-        y = np.array(values, dtype=float)
+    def clean(self, t_s: float, values: Sequence[float] | np.ndarray) -> np.ndarray:
+        """Spike-check one sample of every signal against the window's line, add it, return it cleaned."""
+        y = np.array(values, dtype=float).reshape(-1)
         if self._y is None:
             self._y = np.empty((0, y.size))
             self._rejected = np.zeros(y.size, dtype=int)
-        if len(self._t) >= 2 and self.spike_rad is not None:
+        if len(self._t) >= 2 and self.spike_threshold is not None:
             predicted = _line_at(np.array(self._t), self._y, t_s)
-            spike = np.abs(y - predicted) > self.spike_rad
-            spike &= self._rejected < self.max_rejections
-            accepted_jump = (np.abs(y - predicted) > self.spike_rad) & ~spike
+            dev = np.abs(y - predicted)
+            if self.group_size > 1:
+                dev = np.repeat(np.linalg.norm(dev.reshape(-1, self.group_size), axis=1), self.group_size)
+            jump = dev > self.spike_threshold
+            spike = jump & (self._rejected < self.max_rejections)
+            accepted_jump = jump & ~spike
             self.spikes_ += int(spike.sum())
             self._rejected = np.where(spike, self._rejected + 1, 0)
-            y = np.where(spike, predicted, y)
+            # Hold the last good sample (an extrapolated line can wander during a spike).
+            y = np.where(spike, self._y[-1], y)
             if accepted_jump.any():
                 # A jump that persisted: restart those signals' windows from the new level.
                 self._y[:, accepted_jump] = y[accepted_jump]
         self._t.append(float(t_s))
         self._y = np.vstack([self._y, y])[-self.k:]
         self._t = self._t[-self.k:]
+        return y
+
+    def update(self, t_s: float, values: Sequence[float] | np.ndarray) -> np.ndarray:
+        """Add one sample of every signal; return the smoothed values at ``t_s``."""
+        self.clean(t_s, values)
         return _line_at(np.array(self._t), self._y, t_s)
 
     def smooth(self, times_s: np.ndarray, values: np.ndarray) -> np.ndarray:
@@ -89,7 +103,7 @@ class LineOfBestFit:
         times = np.asarray(times_s, dtype=float)
         vals = np.asarray(values, dtype=float)
         self.reset()
-        if self.spike_rad is None:
+        if self.spike_threshold is None:
             return self._smooth_windows(times, vals)
         return np.stack([self.update(t, v) for t, v in zip(times, vals)]) if len(times) else vals.copy()
 

@@ -224,7 +224,9 @@ class SkeletonMapper:
             lx = cr * fx1 + sr * fy1
             ly = -sr * fx1 + cr * fy1
             lz = fz1
-            bend = np.arccos(np.clip(lx, -1.0, 1.0))
+            # The bend is the angle between the measured segments themselves (not the
+            # faded pitch's frame), so elbow roll stays exact where pitch was faded.
+            bend = np.arccos(np.clip(_dot(u, f), -1.0, 1.0))
             if side == "L":
                 elbow_roll, elbow_yaw = -bend, np.arctan2(-lz, -ly)
             else:

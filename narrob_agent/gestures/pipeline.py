@@ -16,7 +16,7 @@ import numpy as np
 from narrob_agent.gestures.filters import Limiter, LineOfBestFit
 from narrob_agent.gestures.mapping import SkeletonMapper, mirror_angles
 from narrob_agent.gestures.records import RECORD_JOINTS
-from narrob_agent.gestures.skeleton import SkeletonFrame, stack_frames
+from narrob_agent.gestures.skeleton import SkeletonFrame, part_valid, stack_frames
 from narrob_agent.robot.joints import REST_POSE
 
 _REST = np.array([REST_POSE[n] for n in RECORD_JOINTS])
@@ -35,14 +35,17 @@ class Commands:
 class GesturePipeline:
     """Mapper + hold + line of best fit + optional mirror + limiter.
 
-    ``filter_k`` 1 turns smoothing off; ``spike_rad`` None turns spike rejection off;
+    ``filter_k`` 1 turns smoothing off; ``spike_m`` None turns spike rejection off;
     ``velocity_limits`` False keeps only the joint limits (for inspecting raw mappings).
     """
 
-    def __init__(self, mapper: SkeletonMapper | None = None, filter_k: int = 5, spike_rad: float | None = 0.5,
+    def __init__(self, mapper: SkeletonMapper | None = None, filter_k: int = 5, spike_m: float | None = 0.15,
                  mirror: bool = False, velocity_limits: bool = True, initial=None):
         self.mapper = mapper if mapper is not None else SkeletonMapper()
-        self.smoother = LineOfBestFit(filter_k, spike_rad)
+        # Spikes are a joint guessed wrong, so they are caught on the joint positions
+        # (metres, against the line through the last 5 positions); smoothing is on angles.
+        self.despiker = LineOfBestFit(5, spike_m, max_rejections=2, group_size=3)
+        self.smoother = LineOfBestFit(filter_k, None)
         self.mirror = mirror
         self.velocity_limits = velocity_limits
         self.initial = initial
@@ -51,10 +54,11 @@ class GesturePipeline:
     def config(self) -> dict:
         """The settings, as recorded in a recording's ``config``."""
         return {"mapping": self.mapper.get_params(), "filter_k": self.smoother.k,
-                "spike_rad": self.smoother.spike_rad, "velocity_limits": self.velocity_limits}
+                "spike_m": self.despiker.spike_threshold, "velocity_limits": self.velocity_limits}
 
     def reset(self) -> "GesturePipeline":
         self.mapper.reset()
+        self.despiker.reset()
         self.smoother.reset()
         self.limiter = Limiter(RECORD_JOINTS, self.initial, speed_factor=1.0 if self.velocity_limits else 1e9)
         self._held = _REST.copy()
@@ -69,8 +73,19 @@ class GesturePipeline:
                 out[cols] = self._held[cols]
         return out
 
+    def _despike(self, t_s: float, positions: np.ndarray, tracked: bool) -> np.ndarray:
+        # Only frames with every joint usable enter the despiker's window; others pass as
+        # they are (the mapper marks their parts untracked).
+        if not tracked or self.despiker.spike_threshold is None:
+            return positions
+        return self.despiker.clean(t_s, positions.reshape(-1)).reshape(15, 3)
+
     def step(self, frame: SkeletonFrame) -> tuple[np.ndarray, bool]:
         """The 12 commands (record order, radians) for one frame, and whether it was tracked."""
+        pos = self._despike(frame.t_s, frame.positions_m, frame.tracked)
+        if pos is not frame.positions_m:
+            frame = SkeletonFrame(frame.t_s, pos, frame.quaternions, frame.position_confidence,
+                                  frame.orientation_confidence)
         mapped = self.mapper.map_frame(frame)
         held = self._hold(mapped.angles_rad[0], mapped.valid[0])
         smooth = self.smoother.update(frame.t_s, held)
@@ -84,6 +99,11 @@ class GesturePipeline:
         if frames is not None:
             times_s, positions_m, quaternions, position_confidence, orientation_confidence = stack_frames(frames)
         self.reset()
+        positions_m = np.array(positions_m, dtype=float)
+        if self.despiker.spike_threshold is not None and len(positions_m):
+            usable = part_valid(positions_m, position_confidence).all(-1)
+            for i in np.flatnonzero(usable):
+                positions_m[i] = self._despike(float(times_s[i]), positions_m[i], True)
         mapped = self.mapper.map_frames(positions_m, quaternions, position_confidence, orientation_confidence)
         held = np.empty_like(mapped.angles_rad)
         for i in range(len(held)):
