@@ -1,0 +1,186 @@
+"""The annotation pipeline: components registered by name, one signature, assembled from config.
+
+A :class:`~narrob_agent.narrate.doc.StoryDoc` flows through the components listed in
+``AnnotatorConfig.pipeline`` (by default ``parse``, ``gestures``, ``emotion``). Each component
+is a callable ``doc -> doc`` with a batch ``pipe(docs)``; it is registered with
+:func:`register` together with what it requires and assigns, and :class:`Annotator` checks
+at build time that every requirement is met by an earlier component.
+
+Typical use (the dialogue calls it to tell a story)::
+
+    from narrob_agent.ontology import open_kb
+    annotator = Annotator(open_kb(None).labels())
+    for sentence in annotator.annotate_text(story):
+        sentence.mood.emotion, sentence.gesture  # best gesture by dependency priority
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass, field
+
+from narrob_agent.errors import NarrobError
+from narrob_agent.narrate.doc import SentenceAnnotation, StoryDoc
+from narrob_agent.narrate.emotion import EmotionConfig, EmotionDetector
+from narrob_agent.narrate.gestures import GestureConfig, GestureLexicon, GestureMatcher
+from narrob_agent.narrate.parsing import make_parser
+
+
+@dataclass(frozen=True)
+class AnnotatorConfig:
+    """Everything that decides an annotation; the thresholds live in the parts' configs
+    (``gestures.t_sim``, ``emotion.th_e``) beside the code that uses them."""
+
+    parser: str = "spacy"
+    pipeline: tuple[str, ...] = ("parse", "gestures", "emotion")
+    gestures: GestureConfig = field(default_factory=GestureConfig)
+    emotion: EmotionConfig = field(default_factory=EmotionConfig)
+
+
+@dataclass(frozen=True)
+class ComponentInfo:
+    name: str
+    factory: Callable[[Annotator], Component]
+    requires: tuple[str, ...]
+    assigns: tuple[str, ...]
+
+
+class Component:
+    """A pipeline step: ``__call__(doc) -> doc`` and a batch ``pipe`` (defaults to a loop)."""
+
+    name = "component"
+
+    def __call__(self, doc: StoryDoc) -> StoryDoc:
+        raise NotImplementedError
+
+    def pipe(self, docs: Iterable[StoryDoc]) -> Iterator[StoryDoc]:
+        for doc in docs:
+            yield self(doc)
+
+
+COMPONENTS: dict[str, ComponentInfo] = {}
+
+
+def register(name: str, requires: tuple[str, ...] = (), assigns: tuple[str, ...] = ()):
+    """Register a component factory ``factory(annotator) -> Component`` under ``name``."""
+
+    def deco(factory):
+        COMPONENTS[name] = ComponentInfo(name, factory, requires, assigns)
+        return factory
+
+    return deco
+
+
+class ParseComponent(Component):
+    """Fills ``doc.sentences`` with the configured parser (batched over documents)."""
+
+    name = "parse"
+
+    def __init__(self, parser_name: str) -> None:
+        self.parser = make_parser(parser_name)
+
+    def __call__(self, doc: StoryDoc) -> StoryDoc:
+        return next(self.pipe([doc]))
+
+    def pipe(self, docs: Iterable[StoryDoc]) -> Iterator[StoryDoc]:
+        docs = list(docs)
+        for doc, sentences in zip(docs, self.parser.parse_many(d.text for d in docs)):
+            doc.sentences = sentences
+            yield doc
+
+
+class GestureComponent(Component):
+    """Matches gesture labels (:class:`GestureMatcher`), then writes the tags onto the doc."""
+
+    name = "gestures"
+
+    def __init__(self, matcher: GestureMatcher) -> None:
+        self.matcher = matcher
+
+    def __call__(self, doc: StoryDoc) -> StoryDoc:
+        matches = [self.matcher.match(s) for s in doc.sentences]
+        self.set_annotations(doc, matches)
+        return doc
+
+    @staticmethod
+    def set_annotations(doc: StoryDoc, matches) -> None:
+        doc.gestures = [tuple(m) for m in matches]
+
+
+class EmotionComponent(Component):
+    """Scores every sentence of a document at once (:class:`EmotionDetector`)."""
+
+    name = "emotion"
+
+    def __init__(self, detector: EmotionDetector) -> None:
+        self.detector = detector
+
+    def __call__(self, doc: StoryDoc) -> StoryDoc:
+        doc.moods = self.detector.moods(doc.sentences)
+        return doc
+
+
+@register("parse", assigns=("sentences",))
+def _make_parse(annotator: Annotator) -> Component:
+    return ParseComponent(annotator.config.parser)
+
+
+@register("gestures", requires=("sentences",), assigns=("gestures",))
+def _make_gestures(annotator: Annotator) -> Component:
+    return GestureComponent(GestureMatcher(annotator.lexicon, annotator.config.gestures))
+
+
+@register("emotion", requires=("sentences",), assigns=("moods",))
+def _make_emotion(annotator: Annotator) -> Component:
+    return EmotionComponent(EmotionDetector(annotator.config.emotion))
+
+
+class Annotator:
+    """Annotates stories: sentences, gesture tags (best first) and a mood per sentence.
+
+    Args:
+        labels: the knowledge base's gesture labels (``kb.labels()``), or a ready
+            :class:`GestureLexicon`.
+        config: thresholds, parser and pipeline; defaults to :class:`AnnotatorConfig`.
+
+    The parser, WordNet and the LSA space are loaded once, when the annotator is built.
+    """
+
+    def __init__(self, labels: Iterable | GestureLexicon = (), config: AnnotatorConfig | None = None) -> None:
+        self.config = config or AnnotatorConfig()
+        self.lexicon = labels if isinstance(labels, GestureLexicon) else GestureLexicon.from_labels(labels)
+        have: set[str] = set()
+        self.components: list[tuple[str, Component]] = []
+        for name in self.config.pipeline:
+            info = COMPONENTS.get(name)
+            if info is None:
+                raise NarrobError(f"unknown pipeline component {name!r}; known: {', '.join(sorted(COMPONENTS))}")
+            missing = [r for r in info.requires if r not in have]
+            if missing:
+                raise NarrobError(f"pipeline component {name!r} needs {', '.join(missing)} from an earlier "
+                                  f"component; pipeline is {list(self.config.pipeline)}")
+            component = info.factory(self)
+            if component is None:
+                raise NarrobError(f"pipeline component factory {name!r} returned nothing")
+            self.components.append((name, component))
+            have.update(info.assigns)
+
+    def component(self, name: str) -> Component:
+        for n, comp in self.components:
+            if n == name:
+                return comp
+        raise KeyError(name)
+
+    def pipe(self, docs: Iterable[StoryDoc]) -> Iterator[StoryDoc]:
+        """Run the pipeline over documents (each component sees the whole batch in turn)."""
+        stream: Iterable[StoryDoc] = docs
+        for _name, component in self.components:
+            stream = component.pipe(stream)
+        yield from stream
+
+    def annotate_doc(self, doc: StoryDoc) -> StoryDoc:
+        return next(self.pipe([doc]))
+
+    def annotate_text(self, text: str, name: str = "<text>") -> list[SentenceAnnotation]:
+        """The annotations of every sentence of ``text``, in order."""
+        return self.annotate_doc(StoryDoc(text=text, name=name)).annotations()
