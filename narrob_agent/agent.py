@@ -215,7 +215,7 @@ class Agent:
         text = self.kb.story_text(action.story)
         said = []
         if self.annotator is None:
-            said = [" ".join(p.split()) for p in text.split("\n\n") if p.strip()]
+            said = [_as_sentence(p) for p in text.split("\n\n") if p.strip()]
         else:
             for ann in self.annotator.annotate_text(text):
                 self._express(ann.mood.emotion)
@@ -245,6 +245,12 @@ class Agent:
         self._express(action.emotion)
         self.engine.set_predicates(session, {"mood": action.emotion})
         return [], None
+
+
+def _as_sentence(paragraph: str) -> str:
+    """A paragraph on one line, ending like a sentence (a title gets a full stop)."""
+    text = " ".join(paragraph.split())
+    return text if text[-1:] in ".!?\"'”" else text + "."
 
 
 class _LazyAnnotator:

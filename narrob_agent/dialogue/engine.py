@@ -159,7 +159,7 @@ class DialogueEngine:
                         history.append(part)
                         del history[:-k._maxHistorySize]
                     reply = k.answer(kind, part, session_id)
-                    if reply:
+                    if reply and (not replies or replies[-1] != reply):
                         replies.append(reply)
                 actions = tuple(ctx.actions)
                 matched = any(e.kind == "RuleMatched" for e in ctx.events)

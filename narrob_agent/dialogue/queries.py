@@ -27,6 +27,7 @@ QUERIES: dict[str, tuple[str, ...]] = {
     "gesture": ("label",),
     "gesture_labels": ("name",),
     "concept": ("text",),
+    "concept_label": ("text",),
     "concept_kind": ("text",),
     "concept_story": ("text",),
     "related": ("text",),
@@ -37,7 +38,7 @@ QUERIES: dict[str, tuple[str, ...]] = {
 }
 
 _ARTICLES = re.compile(r"^(?:the|a|an|this|that|these|those|your|my|our|his|her|their)\s+", re.I)
-_MAX_ROWS = 12
+_MAX_ROWS = 50
 
 
 def strip_article(text: str) -> str:
@@ -114,15 +115,23 @@ class KBQueries:
     def q_gesture(self, label):
         if self.kb is None:
             return []
-        text = strip_article(label).lower()
+        words = strip_article(label).lower().split()
+        # "the gesture cry", "the cry gesture": the word gesture names no gesture.
+        while words and words[0] == "gesture":
+            words = strip_article(" ".join(words[1:])).split()
+        while words and words[-1] == "gesture":
+            words = words[:-1]
+        text = " ".join(words)
         if not text:
             return []
         for key in ("label", "lemma"):
             found = self.kb.find(**{key: text})
             if found:
                 return [found[0].name]
-        gesture = self.kb.gesture(text) if hasattr(self.kb, "gesture") else None
-        return [gesture.name] if gesture is not None else []
+        try:  # a gesture's own name ("WaveGesture")
+            return [self.kb.gesture(text).name]
+        except NarrobError:
+            return []
 
     def q_gesture_labels(self, name):
         if self.kb is None:
@@ -159,6 +168,10 @@ class KBQueries:
     def q_concept(self, text):
         c = self._concept(text)
         return [c.description] if c is not None and c.description else []
+
+    def q_concept_label(self, text):
+        c = self._concept(text)
+        return [c.label] if c is not None else []
 
     def q_concept_kind(self, text):
         c = self._concept(text)
