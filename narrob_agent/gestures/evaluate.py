@@ -183,3 +183,44 @@ def synthetic_lag(k: int, freq_hz: float = 1.0, fps: float = 30.0) -> tuple[floa
     lag = lag_frames(y, out)
     amp = (np.ptp(out[int(fps):, 0]) / np.ptp(y[int(fps):, 0]) - 1) * 100
     return lag * 1000 / fps, float(amp)
+
+
+def robot_round_trip(n: int = 2000, seed: int = 0, scale: float = 1.6) -> dict:
+    """Place the skeleton with the simulated robot's own forward kinematics, map back, compare.
+
+    The robot's arm has the 15 mm elbow offset and the elbow frame pitched by 0.157 rad
+    that the straight-link arm leaves out; this measures what that costs. The torso point
+    is put 0.3 m straight below the neck (Pepper's neck sits behind its torso origin,
+    which would tilt the body frame). Returns per-joint median / p95 (degrees).
+    """
+    from narrob_agent.robot.joints import JOINT_NAMES, REST_POSE
+    from narrob_agent.robot.kinematics import forward_kinematics_batch
+    from narrob_agent.gestures.arm import BODY_TO_CAMERA
+    from narrob_agent.gestures.skeleton import J
+
+    truth = sample_poses(n, seed)
+    q = np.tile([REST_POSE[j] for j in JOINT_NAMES], (n, 1))
+    for i, name in enumerate(RECORD_JOINTS):
+        q[:, JOINT_NAMES.index(name)] = truth[:, i]
+    pts = forward_kinematics_batch(q)
+    body = np.zeros((n, 15, 3))
+    for nite, site in ((J.HEAD, "Head"), (J.NECK, "Neck"), (J.LEFT_SHOULDER, "LShoulder"),
+                       (J.RIGHT_SHOULDER, "RShoulder"), (J.LEFT_ELBOW, "LElbow"), (J.RIGHT_ELBOW, "RElbow"),
+                       (J.LEFT_HAND, "LWrist"), (J.RIGHT_HAND, "RWrist")):
+        body[:, nite] = pts[site]
+    body[:, J.TORSO] = pts["Neck"] - [0.0, 0.0, 0.3]
+    for nite, dy in ((J.LEFT_HIP, 0.1), (J.RIGHT_HIP, -0.1), (J.LEFT_KNEE, 0.1), (J.RIGHT_KNEE, -0.1),
+                     (J.LEFT_FOOT, 0.1), (J.RIGHT_FOOT, -0.1)):
+        body[:, nite] = body[:, J.TORSO] + [0.0, dy, -0.3]
+    cam = np.einsum("ij,nkj->nki", BODY_TO_CAMERA, body * scale) + [0.0, 0.0, 2.3]
+    mapped = SkeletonMapper().map_frames(cam).angles_rad
+    lo = np.array([JOINT_LIMITS[j][0] for j in RECORD_JOINTS])
+    hi = np.array([JOINT_LIMITS[j][1] for j in RECORD_JOINTS])
+    err = np.degrees(np.abs(np.clip(mapped, lo, hi) - truth))
+    ex = excluded(truth)
+    out = {}
+    for name in ARM_JOINTS:
+        i = RECORD_JOINTS.index(name)
+        e = err[~ex[:, i], i]
+        out[name] = {"median": float(np.median(e)), "p95": float(np.percentile(e, 95))}
+    return out

@@ -87,6 +87,10 @@ class GesturePipeline:
             frame = SkeletonFrame(frame.t_s, pos, frame.quaternions, frame.position_confidence,
                                   frame.orientation_confidence)
         mapped = self.mapper.map_frame(frame)
+        if not mapped.valid[0].any():
+            # Nobody there: the robot holds still (the smoother is not fed, so it does not
+            # extrapolate the last motion either).
+            return self.limiter.step(frame.t_s, np.full(12, np.nan)), False
         held = self._hold(mapped.angles_rad[0], mapped.valid[0])
         smooth = self.smoother.update(frame.t_s, held)
         if self.mirror:
@@ -108,7 +112,10 @@ class GesturePipeline:
         held = np.empty_like(mapped.angles_rad)
         for i in range(len(held)):
             held[i] = self._hold(mapped.angles_rad[i], mapped.valid[i])
-        smooth = self.smoother.smooth(times_s, held)
+        anyone = mapped.valid.any(-1)
+        times_s = np.asarray(times_s, dtype=float)
+        smooth = np.full_like(held, np.nan)            # nobody there: the limiter holds
+        smooth[anyone] = self.smoother.smooth(times_s[anyone], held[anyone])
         if self.mirror:
             smooth = mirror_angles(smooth)
         return Commands(np.asarray(times_s, float), self.limiter.run(times_s, smooth), mapped.tracked)

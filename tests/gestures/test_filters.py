@@ -1,0 +1,95 @@
+"""Line of best fit, spike rejection, joint and velocity limits, and the whole pipeline."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from narrob_agent.gestures import GesturePipeline, Limiter, LineOfBestFit, open_source
+from narrob_agent.gestures.records import RECORD_JOINTS
+from narrob_agent.gestures.skeleton import SkeletonFrame
+from narrob_agent.robot.joints import JOINT_LIMITS, VELOCITY_LIMITS
+
+
+def test_line_of_best_fit_follows_a_ramp_without_lag():
+    t = np.arange(30) / 30.0
+    y = np.stack([2.0 * t + 0.1, -t], 1)
+    out = LineOfBestFit(5).smooth(t, y)
+    assert out == pytest.approx(y, abs=1e-9)
+
+
+def test_line_of_best_fit_reduces_noise_and_streaming_equals_batch():
+    rng = np.random.default_rng(0)
+    t = np.arange(300) / 30.0
+    clean = np.sin(t)[:, None] * np.ones((1, 3))
+    noisy = clean + rng.normal(0, 0.05, clean.shape)
+    f = LineOfBestFit(8)
+    batch = f.smooth(t, noisy)
+    f.reset()
+    stream = np.stack([f.update(ti, yi) for ti, yi in zip(t, noisy)])
+    assert np.abs(batch - stream).max() < 1e-9
+    # Read at the newest sample, an 8-point line keeps about 0.69 of white noise's spread.
+    assert np.std(batch - clean) < 0.75 * np.std(noisy - clean)
+
+
+def test_spikes_are_rejected_and_a_lasting_jump_is_accepted():
+    f = LineOfBestFit(5, spike_threshold=0.3, max_rejections=2)
+    t = np.arange(20) / 30.0
+    y = np.zeros((20, 1))
+    y[8] = 1.0                       # a one-frame spike
+    y[14:] = 1.0                     # a real move that stays
+    out = np.stack([f.clean(ti, yi) for ti, yi in zip(t, y)])
+    assert out[8, 0] == 0.0
+    assert f.spikes_ == 3            # the spike, then two frames of the new level
+    assert out[16:, 0] == pytest.approx(1.0)
+
+
+def test_limiter_clamps_limits_speed_and_holds_nan():
+    names = ("LShoulderRoll", "HeadYaw")
+    lim = Limiter(names, initial=[0.5, 0.0])
+    first = lim.step(0.0, [5.0, -5.0])          # the first command may move one frame (1/30 s)
+    assert first[1] == pytest.approx(-VELOCITY_LIMITS["HeadYaw"] / 30)
+    cmd = lim.step(0.1, [5.0, -5.0])
+    assert cmd[0] == pytest.approx(JOINT_LIMITS["LShoulderRoll"][1])
+    assert cmd[1] == pytest.approx(first[1] - VELOCITY_LIMITS["HeadYaw"] * 0.1)
+    held = lim.step(0.2, [np.nan, np.inf])
+    # NaN holds; +inf is clamped to the upper limit first, then speed-limited toward it.
+    assert held[0] == cmd[0] and held[1] == pytest.approx(cmd[1] + VELOCITY_LIMITS["HeadYaw"] * 0.1)
+    assert np.isfinite(held).all()
+
+
+def test_pipeline_never_sends_nan_or_out_of_limits_and_holds_through_dropouts():
+    frames = list(open_source("demo:arms-up"))
+    broken = []
+    for i, f in enumerate(frames):
+        if 40 <= i < 50:
+            pos = np.zeros((15, 3)) if i % 2 else np.full((15, 3), np.nan)
+            f = SkeletonFrame.from_positions(f.t_s, pos)
+        broken.append(f)
+    out = GesturePipeline().run(broken)
+    lower = np.array([JOINT_LIMITS[n][0] for n in RECORD_JOINTS])
+    upper = np.array([JOINT_LIMITS[n][1] for n in RECORD_JOINTS])
+    assert np.isfinite(out.angles_rad).all()
+    assert (out.angles_rad >= lower - 1e-12).all() and (out.angles_rad <= upper + 1e-12).all()
+    assert out.tracked[40:50].sum() == 0 and out.tracked[:40].all()
+    assert out.angles_rad[40:50] == pytest.approx(np.repeat(out.angles_rad[39:40], 10, 0), abs=1e-9)
+    speed = np.abs(np.diff(out.angles_rad, axis=0)) / np.diff(out.times_s)[:, None]
+    limit = np.array([VELOCITY_LIMITS[n] for n in RECORD_JOINTS])
+    assert (speed <= limit + 1e-6).all()
+
+
+def test_pipeline_streaming_equals_batch():
+    frames = list(open_source("demo:come-here", seed=5))
+    batch = GesturePipeline().run(frames).angles_rad
+    pipe = GesturePipeline()
+    stream = np.stack([pipe.step(f)[0] for f in frames])
+    assert np.abs(batch - stream).max() < 1e-9
+
+
+def test_filter_halves_jitter_on_real_recordings(shared_dir):
+    from narrob_agent.gestures.evaluate import jitter_deg
+
+    frames = list(open_source(f"kinect2:{shared_dir}/data/kinect2-labanotation/Ges04_comehere.csv"))
+    raw = GesturePipeline(filter_k=1, spike_m=None, velocity_limits=False).run(frames).angles_rad
+    smooth = GesturePipeline(filter_k=5, velocity_limits=False).run(frames).angles_rad
+    assert jitter_deg(smooth) < 0.7 * jitter_deg(raw)
