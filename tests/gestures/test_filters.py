@@ -53,8 +53,8 @@ def test_limiter_clamps_limits_speed_and_holds_nan():
     assert cmd[0] == pytest.approx(JOINT_LIMITS["LShoulderRoll"][1])
     assert cmd[1] == pytest.approx(first[1] - VELOCITY_LIMITS["HeadYaw"] * 0.1)
     held = lim.step(0.2, [np.nan, np.inf])
-    # NaN holds; +inf is clamped to the upper limit first, then speed-limited toward it.
-    assert held[0] == cmd[0] and held[1] == pytest.approx(cmd[1] + VELOCITY_LIMITS["HeadYaw"] * 0.1)
+    # Anything not finite (NaN, inf) holds the joint where it was.
+    assert held.tolist() == cmd.tolist()
     assert np.isfinite(held).all()
 
 
