@@ -154,7 +154,7 @@ def remove(ctx, name) -> None:
 @click.argument("sparql")
 @click.pass_context
 def query(ctx, sparql) -> None:
-    """Run a read-only SPARQL SELECT or ASK query (prefix narrob: is known)."""
+    """Run a read-only SPARQL SELECT query (prefix narrob: is known)."""
     base = _open(ctx)
     rows = base.sparql(sparql)
     for row in rows:

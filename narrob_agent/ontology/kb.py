@@ -105,6 +105,8 @@ class KnowledgeBase:
             data = self.owl_path.read_bytes()
         except OSError as exc:
             raise NarrobError(f"{self.owl_path}: cannot read ({exc.strerror})") from None
+        if not data.strip():
+            raise NarrobError(f"{self.owl_path}: the file is empty, not an OWL (RDF/XML) file")
         try:
             self._onto.load(fileobj=io.BytesIO(data))
         except Exception as exc:  # noqa: BLE001 - owlready2's parsers raise many kinds
@@ -128,6 +130,9 @@ class KnowledgeBase:
                 raise NarrobError(f"{self.owl_path} was changed by another process since it was "
                                   f"opened; open it again and repeat the change")
             self.recordings_dir.mkdir(parents=True, exist_ok=True)
+            # Under the lock no other save is running: temporary files are a killed writer's.
+            for tmp in [*self.folder.glob(f".{storage.OWL_NAME}.*.tmp"), *self.recordings_dir.glob(".*.json.*.tmp")]:
+                tmp.unlink(missing_ok=True)
             for file_name, data in self._pending.items():
                 storage.write_atomic(_names.recording_path(self.recordings_dir, file_name), data)
             if self._pending:
@@ -181,7 +186,7 @@ class KnowledgeBase:
         return [tuple(self._plain(v) for v in row) for row in self._query(name, values)]
 
     def sparql(self, query: str) -> list[tuple]:
-        """Run a user's read-only SELECT or ASK query (``narrob:`` and the usual prefixes known)."""
+        """Run a user's read-only SELECT query (``narrob:`` and the usual prefixes known)."""
         text = read_only(query)
         try:
             result = self._world.sparql(text)
@@ -688,14 +693,15 @@ class KnowledgeBase:
         return data.decode("utf-8") if isinstance(data, bytes) else data
 
     def integrity(self) -> list[str]:
-        """Problems of the KB's files: missing or altered recordings, stray files; [] when sound."""
+        """Problems of the gestures' recordings (missing, altered, wrong frame count) and
+        labels; [] when sound."""
         problems = []
-        named = set()
         for info in self.gestures():
+            if not info.labels:
+                problems.append(f"gesture {info.name} has no label")
             if info.recording is None:
                 problems.append(f"gesture {info.name} has no recording")
                 continue
-            named.add(info.recording)
             try:
                 rec = self.load_recording(info.name)
             except NarrobError as exc:
@@ -704,13 +710,14 @@ class KnowledgeBase:
             if rec.frame_count != info.frame_count:
                 problems.append(f"gesture {info.name}: recording has {rec.frame_count} frames, "
                                 f"the knowledge base says {info.frame_count}")
-            if not info.labels:
-                problems.append(f"gesture {info.name} has no label")
-        if self.recordings_dir.is_dir():
-            for path in sorted(self.recordings_dir.glob("*.json")):
-                if path.name not in named and path.name not in self._doomed:
-                    problems.append(f"stray recording file {path} (no gesture names it)")
         return problems
+
+    def stray_files(self) -> list[Path]:
+        """Recording files no gesture names (left by a save that was interrupted, or a removal)."""
+        if not self.recordings_dir.is_dir():
+            return []
+        named = {row[1] for row in self._query("recording_files")} | set(self._pending)
+        return [p for p in sorted(self.recordings_dir.glob("*.json")) if p.name not in named]
 
     @property
     def world(self):

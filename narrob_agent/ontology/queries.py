@@ -64,7 +64,9 @@ _COMMENT = re.compile(r"#[^\n]*")
 
 
 def read_only(query: str) -> str:
-    """``query`` if it is a SELECT or ASK query; NarrobError for updates or anything else.
+    """``query`` if it is a SELECT query; NarrobError for updates or anything else.
+
+    (ASK would be as harmless, but owlready2's engine does not parse it.)
 
     Adds the standard prefixes (``narrob:``, ``rdf:``, ``rdfs:``, ``owl:``, ``xsd:``).
     """
@@ -77,9 +79,11 @@ def read_only(query: str) -> str:
     upper = [w.upper() for w in words]
     for word in _UPDATE_WORDS:
         if word in upper:
-            raise NarrobError(f"query: {word} is not allowed; `kb query` runs read-only SELECT or ASK queries")
+            raise NarrobError(f"query: {word} is not allowed; `kb query` runs read-only SELECT queries")
     body = re.sub(r"(?is)^\s*(?:(?:PREFIX\s+[A-Za-z0-9_-]*:\s*\"\"|BASE\s+\"\")\s*)*", "", bare)
     head = body.lstrip().split(None, 1)[0].upper() if body.strip() else ""
-    if head not in ("SELECT", "ASK"):
-        raise NarrobError(f"query: starts with {head or 'nothing'!r}; only SELECT and ASK queries are run")
+    if head == "ASK":
+        raise NarrobError("query: owlready2's SPARQL engine has no ASK; use SELECT ... LIMIT 1 instead")
+    if head != "SELECT":
+        raise NarrobError(f"query: starts with {head or 'nothing'!r}; only SELECT queries are run")
     return PREFIXES + query

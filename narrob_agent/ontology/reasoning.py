@@ -54,7 +54,7 @@ def run_hermit(owl_bytes: bytes) -> tuple[bool, dict[str, list[str]], str]:
 def check(kb, reasoner: bool = True) -> CheckReport:
     """Integrity of ``kb``'s files and, with ``reasoner``, HermiT on its saved ontology."""
     problems = list(kb.integrity())
-    notes = []
+    notes = [f"stray recording file {p.name} (no gesture names it; safe to delete)" for p in kb.stray_files()]
     if kb.dirty:
         notes.append("the knowledge base has unsaved changes; the reasoner reads the saved file")
     if not reasoner:

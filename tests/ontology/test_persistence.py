@@ -1,0 +1,189 @@
+"""Persistence that loses nothing: round trips through a new process, SIGKILL during saves,
+the write lock, and refusing to overwrite another process's save."""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+from narrob_agent.errors import NarrobError
+from narrob_agent.ontology import KnowledgeBase, open_kb
+from narrob_agent.ontology.storage import locked
+
+from .conftest import make_recording
+
+REPO = Path(__file__).resolve().parents[2]
+EMOTION_CYCLE = ("joy", "sadness", "fear", "anger", "surprise", "disgust", "neutral")
+TYPE_CYCLE = ("iconic", "metaphoric", "deictic", "beat", "emblem")
+WORDS = ("wave", "cry", "jump", "think", "run", "sleep", "laugh", "shout", "dance", "swim")
+
+# Prints everything a user could notice about a knowledge base, as JSON.
+_DUMP = textwrap.dedent("""
+    import hashlib, json, sys
+    from narrob_agent.ontology import open_kb
+    kb = open_kb(sys.argv[1])
+    out = {"gestures": [g.__dict__ for g in kb.gestures()],
+           "labels": [[l.gesture, l.text, l.lemma, l.synset, l.evaluator, l.created.isoformat()]
+                      for l in kb.labels()],
+           "recordings": {g.name: [kb.load_recording(g.name).angles().round(9).tolist(),
+                                   hashlib.sha256(kb.recording_file(g.name).read_bytes()).hexdigest()]
+                          for g in kb.gestures()}}
+    print(json.dumps(out, default=list, sort_keys=True))
+""")
+
+
+def _dump_in_new_process(folder: Path) -> dict:
+    out = subprocess.run([sys.executable, "-c", _DUMP, str(folder)], capture_output=True, text=True,
+                         cwd=REPO, timeout=120)
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout)
+
+
+def test_200_labelled_recordings_survive_a_new_process(empty_kb):
+    kb = empty_kb
+    for i in range(200):
+        word = WORDS[i % len(WORDS)]
+        kb.add_gesture(make_recording(i), label=f"{word} {i}", type=TYPE_CYCLE[i % 5],
+                       emotions=[EMOTION_CYCLE[i % 7]], evaluator="alice")
+        if i % 3 == 0:
+            kb.add_label(f"{word.capitalize()}{i}Gesture", word, evaluator="bob")
+    kb.save()
+    expected = {"gestures": [g.__dict__ for g in kb.gestures()],
+                "labels": [[lab.gesture, lab.text, lab.lemma, lab.synset, lab.evaluator, lab.created.isoformat()]
+                           for lab in kb.labels()]}
+    got = _dump_in_new_process(kb.folder)
+    assert len(got["gestures"]) == 200 and len(got["labels"]) == 200 + 67
+    assert json.loads(json.dumps(expected, default=list, sort_keys=True)) == \
+        {"gestures": got["gestures"], "labels": got["labels"]}
+    for g in kb.gestures():
+        angles, digest = got["recordings"][g.name]
+        assert angles == kb.load_recording(g.name).angles().round(9).tolist()
+        assert digest == kb.ontology[g.name].hasRecording.sha256
+    assert {g["lemmas"][0] for g in got["gestures"]} == set(WORDS)
+
+
+_WRITER = textwrap.dedent("""
+    import sys
+    sys.path.insert(0, sys.argv[3])
+    from tests.ontology.conftest import make_recording
+    from narrob_agent.ontology import open_kb
+    kb = open_kb(sys.argv[1])
+    start = int(sys.argv[2])
+    for i in range(start, start + 10_000):
+        # No label: the lemma lookup would load WordNet (seconds) and this test is about saving.
+        kb.add_gesture(make_recording(i), name=f"Run{i}Gesture", type="beat", emotions=["joy"])
+        kb.save()
+        print(f"saved {i}", flush=True)
+""")
+
+
+def test_sigkill_during_saves_never_loses_a_reported_save(tmp_path: Path):
+    folder = tmp_path / "kb"
+    open_kb(folder)  # initialised from the built-in one, so each save writes a real ontology
+    rng = random.Random(20261213)
+    reported: set[int] = set()
+    start = 0
+    for _round in range(5):
+        proc = subprocess.Popen([sys.executable, "-c", _WRITER, str(folder), str(start), str(REPO)],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
+        first = proc.stdout.readline()  # the writer is in its loop of saves from here on
+        assert first.startswith("saved"), proc.stderr.read()
+        reported.add(int(first.split()[1]))
+        time.sleep(rng.uniform(0.0, 0.4))
+        os.kill(proc.pid, signal.SIGKILL)
+        rest, _err = proc.communicate(timeout=30)
+        reported |= {int(line.split()[1]) for line in rest.splitlines() if line.startswith("saved ")}
+        kb = KnowledgeBase(folder)  # loadable every time
+        names = {g.name for g in kb.gestures()}
+        missing = [i for i in reported if f"Run{i}Gesture" not in names]
+        assert not missing, f"round {_round}: reported saved but lost: {missing}"
+        assert [p for p in kb.integrity() if "has no label" not in p] == []
+        start = max(reported) + 2  # the killed writer may have been saving max+1
+    assert len(reported) >= 4
+
+
+def test_a_second_writer_waits_then_gets_a_clear_error(builtin_kb):
+    holder = subprocess.Popen(
+        [sys.executable, "-c", textwrap.dedent("""
+            import sys, time
+            from pathlib import Path
+            from narrob_agent.ontology.storage import locked
+            with locked(Path(sys.argv[1])):
+                print("locked", flush=True)
+                time.sleep(float(sys.argv[2]))
+        """), str(builtin_kb.folder), "30"], stdout=subprocess.PIPE, text=True, cwd=REPO)
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        builtin_kb.lock_timeout_s = 0.3
+        builtin_kb.add_label("CryGesture", "sob")
+        with pytest.raises(NarrobError, match=rf"locked by another process \(pid {holder.pid}\)"):
+            builtin_kb.save()
+    finally:
+        holder.kill()
+        holder.wait()
+    builtin_kb.save()  # the lock is free again; nothing was lost meanwhile
+    assert open_kb(builtin_kb.folder).find(label="sob")
+
+
+def test_the_waiting_writer_proceeds_when_the_lock_is_released(builtin_kb):
+    holder = subprocess.Popen(
+        [sys.executable, "-c", textwrap.dedent("""
+            import sys, time
+            from pathlib import Path
+            from narrob_agent.ontology.storage import locked
+            with locked(Path(sys.argv[1])):
+                print("locked", flush=True)
+                time.sleep(0.5)
+        """), str(builtin_kb.folder)], stdout=subprocess.PIPE, text=True, cwd=REPO)
+    assert holder.stdout.readline().strip() == "locked"
+    builtin_kb.add_label("CryGesture", "sob")
+    builtin_kb.save()  # waits for the holder, then saves
+    holder.wait()
+    assert open_kb(builtin_kb.folder).find(label="sob")
+
+
+def test_a_save_over_another_processs_save_is_refused(builtin_kb):
+    other = KnowledgeBase(builtin_kb.folder)
+    other.add_label("CryGesture", "sob", evaluator="other")
+    other.save()
+    builtin_kb.add_label("WaveGesture", "hi")
+    with pytest.raises(NarrobError, match="changed by another process"):
+        builtin_kb.save()
+    again = open_kb(builtin_kb.folder)
+    assert again.find(label="sob") and not again.find(label="hi")
+
+
+def test_lock_is_reentrant_across_knowledge_bases_only_by_waiting(tmp_path: Path):
+    with locked(tmp_path):
+        kb = KnowledgeBase.create(tmp_path / "inner")
+        kb.save()  # a different folder, a different lock
+    assert (tmp_path / "inner" / "narrob.owl").exists()
+
+
+def test_rename_and_remove_persist(builtin_kb):
+    builtin_kb.rename("CryGesture", "WeepGesture")
+    builtin_kb.remove("WaveGesture")
+    recording = builtin_kb.folder / "recordings" / "hello.json"
+    assert recording.exists()  # removed on save, not before
+    builtin_kb.save()
+    assert not recording.exists()
+    again = open_kb(builtin_kb.folder)
+    assert [g.name for g in again.find(lemma="cry")] == ["WeepGesture"]
+    assert again.load_recording("WeepGesture").frame_count == again.gesture("WeepGesture").frame_count
+    with pytest.raises(NarrobError, match="no gesture named 'WaveGesture'"):
+        again.gesture("WaveGesture")
+    assert not again.find(label="hello")
+    assert again.integrity() == [] and again.stray_files() == []
+    with pytest.raises(NarrobError, match="already has an entity named 'ThunderGesture'"):
+        again.rename("WeepGesture", "ThunderGesture")
+    with pytest.raises(NarrobError, match="already has an entity named 'joy'"):
+        again.rename("WeepGesture", "joy")
