@@ -1,0 +1,100 @@
+"""The gesture commands: map, mimic, pose, playback, compare."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+from click.testing import CliRunner
+
+from narrob_agent.cli import main
+from narrob_agent.gestures import load_recording
+from narrob_agent.robot.joints import JOINT_LIMITS
+
+
+def _run(*args):
+    return CliRunner().invoke(main, list(args), catch_exceptions=False)
+
+
+def _rows(text):
+    return [json.loads(line) for line in text.splitlines() if line.startswith("{")]
+
+
+def _check_limits(rows):
+    for row in rows:
+        for name, value in row.items():
+            if name in JOINT_LIMITS:
+                lo, hi = JOINT_LIMITS[name]
+                assert lo - 1e-9 <= value <= hi + 1e-9, (name, value)
+                assert np.isfinite(value)
+
+
+def test_map_wave_recording_raises_the_right_arm_and_mirror_moves_it(shared_dir, tmp_path):
+    csv = shared_dir / "data" / "kinect2-labanotation" / "Ges01_wavehand.csv"
+    out = tmp_path / "angles.jsonl"
+    result = _run("map", "--source", f"kinect2:{csv}", "-o", str(out))
+    assert result.exit_code == 0
+    rows = _rows(out.read_text())
+    assert len(rows) == 154 and all(r["tracked"] for r in rows)
+    _check_limits(rows)
+    # While the hand waves above the head, the right arm is raised.
+    from narrob_agent.gestures import open_source
+    from narrob_agent.gestures.skeleton import J
+
+    frames = list(open_source(f"kinect2:{csv}"))
+    above = [i for i, f in enumerate(frames) if f.positions_m[J.RIGHT_HAND, 1] > f.positions_m[J.HEAD, 1]]
+    assert len(above) > 30
+    assert np.median([rows[i]["RShoulderPitch"] for i in above]) < -0.5
+    assert min(r["LShoulderPitch"] for r in rows) > 0.5
+    mirrored = _rows(_run("map", "--source", f"kinect2:{csv}", "--mirror").output)
+    assert np.median([mirrored[i]["LShoulderPitch"] for i in above]) < -0.5
+    assert min(r["RShoulderPitch"] for r in mirrored) > 0.5
+
+
+def test_map_every_real_recording_stays_finite_and_within_limits(shared_dir):
+    for csv in sorted((shared_dir / "data" / "kinect2-labanotation").glob("*.csv")):
+        rows = _rows(_run("map", "--source", f"kinect2:{csv}").output)
+        assert len(rows) > 100
+        _check_limits(rows)
+
+
+def test_map_paper_variant_and_raw(tmp_path):
+    rows = _rows(_run("map", "--source", "demo:wave", "--variant", "paper", "--raw").output)
+    assert len(rows) == 120
+    _check_limits(rows)
+
+
+def test_bad_input_is_one_line_and_exit_2(tmp_path):
+    bad = tmp_path / "rec.json"
+    bad.write_text('{"format": "narrob-gesture", "version": 1, "frames": [')
+    for args in (["map", "--source", "demo:moonwalk"], ["playback", str(bad)],
+                 ["map", "--source", f"kinect2:{tmp_path / 'missing.csv'}"]):
+        result = CliRunner().invoke(main, args)
+        assert result.exit_code == 2
+        assert result.output.startswith("error: ") and result.output.count("\n") == 1
+
+
+def test_mimic_record_playback_compare_pose(tmp_path):
+    wave, point = tmp_path / "wave.json", tmp_path / "point.json"
+    out = _run("mimic", "--source", "demo:wave", "--record", str(wave))
+    assert out.exit_code == 0 and "latency" in out.output
+    assert _run("mimic", "--source", "demo:point", "--record", str(point)).exit_code == 0
+    assert load_recording(wave).frame_count == 120
+    out = _run("playback", str(wave))
+    assert out.exit_code == 0 and "played 120 frames" in out.output
+    out = _run("compare", str(wave), str(point), str(wave))
+    lines = out.output.strip().splitlines()
+    assert lines[0].endswith(str(wave)) and lines[0].startswith("0.0000")
+    out = _run("pose", "--source", "demo:t-pose")
+    assert "passed at" in out.output
+    pose_file = tmp_path / "pose.json"
+    pose_file.write_text(json.dumps({"LA_jpos": [1.5, 0.1, -1.2, -0.5, 0], "RA_jpos": [1.5, -0.1, 1.2, 0.5, 0],
+                                     "Hjpos": [0, 0]}))
+    out = _run("pose", "--source", "demo:t-pose", "--pose", str(pose_file), "--threshold", "Error_Head=0.5")
+    assert "not passed" in out.output
+
+
+def test_mimic_video(tmp_path):
+    video = tmp_path / "wave.mp4"
+    out = _run("mimic", "--source", "demo:wave", "--video", str(video))
+    assert out.exit_code == 0 and video.stat().st_size > 1000
