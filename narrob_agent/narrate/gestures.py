@@ -16,14 +16,16 @@ from __future__ import annotations
 
 import functools
 from collections import deque
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 
 from narrob_agent.errors import NarrobError
 from narrob_agent.narrate.doc import GestureTag, Sentence
 
-#: Parts of speech never matched directly (a label "no" should not fire on punctuation).
-_SKIP_POS = frozenset({"PUNCT", "SPACE", "SYM", "X"})
+#: Parts of speech never matched directly by a one-word label: a label "no" (a head shake)
+#: should fire on "No, said the king" (INTJ) but not on "there was no one" (DET).
+_SKIP_POS = frozenset({"PUNCT", "SPACE", "SYM", "X", "DET", "ADP", "PRON", "AUX", "CCONJ", "SCONJ",
+                       "PART", "NUM"})
 
 
 @dataclass(frozen=True)
@@ -87,27 +89,33 @@ class GestureLexicon:
                 self.senses[entry.synset] = entry
 
     @classmethod
-    def from_labels(cls, labels: Iterable, resolve_senses: bool = True) -> GestureLexicon:
+    def from_labels(cls, labels: Iterable, lemmatize: Callable[[str], list[str]] | None = None,
+                    resolve_senses: bool = True) -> GestureLexicon:
         """Index a knowledge base's labels.
 
+        A one-word label matches its lemma (and its text); a multi-word label ("come here",
+        "i don't know") matches the lemmas of all its words in order, never its head word
+        alone. ``lemmatize`` turns a label's text into lemmas the way sentences are
+        lemmatised (the :class:`Annotator` passes its parser); by default WordNet's morphy.
         A label's verb sense is its ``synset`` when that is a verb sense, else the most
-        frequent verb sense of its lemma (of the first word for a phrase such as "come here")
-        when ``resolve_senses``; labels without a verb sense ("hello", "big") match directly only.
+        frequent verb sense of its lemma when ``resolve_senses``; labels without a verb sense
+        ("hello", "big") match directly only.
         """
         entries = []
         wn = None
+        if lemmatize is None:
+            lemmatize = _morphy_words
         for label in labels:
             gesture = _field(label, "gesture")
-            text = (_field(label, "text") or "").strip()
-            lemma = (_field(label, "lemma") or text).strip()
+            text = " ".join((_field(label, "text") or "").split())
+            lemma = " ".join((_field(label, "lemma") or text).split())
             if not gesture or not (text or lemma):
                 raise NarrobError(f"gesture label without a gesture name or text: {label!r}")
-            seen = set()
-            for phrase in (lemma, text):
-                words = tuple(w for w in phrase.lower().replace("_", " ").split() if w)
-                if words and words not in seen:
-                    seen.add(words)
-                    entries.append(LabelEntry(str(gesture), text or lemma, words, None))
+            phrase = text or lemma
+            if len(phrase.split()) > 1:
+                keys = [tuple(w.lower() for w in lemmatize(phrase))]
+            else:
+                keys = [(lemma.lower(),), (phrase.lower(),)]
             synset = _field(label, "synset")
             if resolve_senses:
                 if wn is None:
@@ -115,9 +123,11 @@ class GestureLexicon:
 
                     wn = wordnet()
                 synset = _verb_sense(wn, synset, lemma)
-            if synset:
-                first = entries[-len(seen)]
-                entries[-len(seen)] = LabelEntry(first.gesture, first.text, first.words, synset)
+            seen = set()
+            for words in keys:
+                if words and words not in seen:
+                    seen.add(words)
+                    entries.append(LabelEntry(str(gesture), phrase, words, synset if len(seen) == 1 else None))
         return cls(entries)
 
     def __len__(self) -> int:
@@ -125,6 +135,12 @@ class GestureLexicon:
 
     def gestures(self) -> list[str]:
         return sorted({e.gesture for e in self.entries})
+
+
+def _morphy_words(text: str) -> list[str]:
+    from narrob_agent.narrate.emotion import _morphy
+
+    return [_morphy(w) for w in text.lower().split()]
 
 
 def _verb_sense(wn, synset: str | None, lemma: str) -> str | None:
@@ -238,7 +254,9 @@ class GestureMatcher:
         while i < len(tokens):
             hit = None
             for n in range(min(self.lexicon.max_words, len(tokens) - i), 0, -1):
-                if tokens[i].pos in _SKIP_POS:
+                if n == 1 and tokens[i].pos in _SKIP_POS:
+                    break
+                if tokens[i].pos in ("PUNCT", "SPACE"):
                     break
                 for seq in (tuple(lemmas[i:i + n]), tuple(texts[i:i + n])):
                     entries = self.lexicon.phrases.get(seq)
@@ -252,7 +270,8 @@ class GestureMatcher:
                 continue
             n, entries, seq = hit
             best_rank = min(rank[i:i + n])
-            span_text = " ".join(t.text for t in tokens[i:i + n])
+            span_text = sentence.text[tokens[i].start_char - sentence.start_char:
+                                      tokens[i + n - 1].end_char - sentence.start_char]
             for entry in _unique_gestures(entries):
                 reason = (f"label '{entry.text}' of {entry.gesture} matches "
                           f"{'lemma' if n == 1 else 'lemmas'} '{' '.join(seq)}' of '{span_text}'")

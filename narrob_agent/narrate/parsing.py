@@ -109,7 +109,10 @@ def _add_paragraph(pieces: list[tuple[int, str]], text: str, start: int, end: in
             else:  # no sentence end in reach (a 2,000-word sentence): cut at a space
                 space = window.rfind(" ", max_chars // 2)
                 cut = start + (space + 1 if space > 0 else max_chars)
-        piece = text[start:cut].replace("\r", " ").replace("\n", " ")
+        stop = cut
+        while stop > start and text[stop - 1].isspace():
+            stop -= 1
+        piece = text[start:stop].replace("\r", " ").replace("\n", " ")
         if piece.strip():
             pieces.append((start, piece))
         start = cut

@@ -127,6 +127,14 @@ def _make_parse(annotator: Annotator) -> Component:
 
 @register("gestures", requires=("sentences",), assigns=("gestures",))
 def _make_gestures(annotator: Annotator) -> Component:
+    if annotator.lexicon is None:
+        # Lemmatise multi-word labels with the same parser as the sentences they must match.
+        parse = next((c for n, c in annotator.components if isinstance(c, ParseComponent)), None)
+        lemmatize = None
+        if parse is not None:
+            def lemmatize(text: str, parser=parse.parser) -> list[str]:
+                return [t.lemma for s in parser.parse(text) for t in s.tokens]
+        annotator.lexicon = GestureLexicon.from_labels(annotator._labels, lemmatize=lemmatize)
     return GestureComponent(GestureMatcher(annotator.lexicon, annotator.config.gestures))
 
 
@@ -148,7 +156,8 @@ class Annotator:
 
     def __init__(self, labels: Iterable | GestureLexicon = (), config: AnnotatorConfig | None = None) -> None:
         self.config = config or AnnotatorConfig()
-        self.lexicon = labels if isinstance(labels, GestureLexicon) else GestureLexicon.from_labels(labels)
+        self._labels = labels
+        self.lexicon: GestureLexicon | None = labels if isinstance(labels, GestureLexicon) else None
         have: set[str] = set()
         self.components: list[tuple[str, Component]] = []
         for name in self.config.pipeline:

@@ -1,0 +1,87 @@
+"""``narrob annotate`` (story annotation) and ``narrob models download`` (stanza's models)."""
+
+from __future__ import annotations
+
+import sys
+
+import click
+
+
+@click.command()
+@click.argument("stories", nargs=-1, required=True)
+@click.option("--format", "fmt", type=click.Choice(["paper", "naoqi", "jsonl"]), default="paper",
+              show_default=True, help="Output layout.")
+@click.option("-o", "--output", "output", default="-", show_default=True,
+              help="Folder for one output file per story, or - for standard output.")
+@click.option("--jobs", "-j", type=int, default=1, show_default=True, help="Worker processes.")
+@click.option("--parser", type=click.Choice(["spacy", "stanza"]), default="spacy", show_default=True,
+              help="Dependency parser (stanza needs `narrob models download`).")
+@click.option("--kb", "kb_dir", default=None, help="Knowledge base folder (default: the per-user copy).")
+@click.option("--t-sim", type=float, default=None, help="WordNet similarity threshold T_sim in [0, 1].")
+@click.option("--th-e", type=float, default=None, help="Emotion threshold Th_e in [0, 1].")
+@click.option("--quiet", "-q", is_flag=True, help="No progress bar or summary.")
+def annotate(stories, fmt, output, jobs, parser, kb_dir, t_sim, th_e, quiet) -> None:
+    """Annotate STORY files (folders, or - for standard input) with gestures and moods."""
+    import dataclasses
+    from pathlib import Path
+
+    from narrob_agent.errors import NarrobError
+    from narrob_agent.narrate.batch import annotate_batch, collect_inputs
+    from narrob_agent.narrate.emotion import EmotionConfig
+    from narrob_agent.narrate.gestures import GestureConfig
+    from narrob_agent.narrate.pipeline import AnnotatorConfig
+    from narrob_agent.ontology import open_kb
+
+    items = collect_inputs(stories)
+    out_dir = None if output == "-" else Path(output)
+    if out_dir is not None and out_dir.exists() and not out_dir.is_dir():
+        raise NarrobError(f"{out_dir}: -o must be a folder (or - for standard output)")
+    config = AnnotatorConfig(parser=parser)
+    if t_sim is not None:
+        config = dataclasses.replace(config, gestures=GestureConfig(t_sim=t_sim))
+    if th_e is not None:
+        config = dataclasses.replace(config, emotion=EmotionConfig(th_e=th_e))
+    if parser == "stanza":  # fail early with the fix, not once per file
+        from narrob_agent.narrate.parsing import load_stanza
+
+        load_stanza()
+    labels = open_kb(kb_dir).labels()
+    failed, sentences = [], 0
+    show_bar = not quiet and len(items) > 1
+    results = annotate_batch(items, labels, config, fmt, out_dir, jobs)
+    with click.progressbar(length=len(items), label="annotating", file=sys.stderr,
+                           hidden=not show_bar) as bar:
+        for result in results:
+            bar.update(1)
+            if result.warning and not quiet:
+                click.echo(f"\nwarning: {result.warning}", err=True)
+            if result.error:
+                failed.append(result)
+                click.echo(f"\nerror: {result.error}", err=True)
+                continue
+            sentences += result.sentences
+            if out_dir is None:
+                click.echo(result.output, nl=False)
+    if not quiet and (len(items) > 1 or out_dir is not None):
+        where = f" into {out_dir}" if out_dir is not None else ""
+        click.echo(f"annotated {len(items) - len(failed)} of {len(items)} stories ({sentences} sentences){where}",
+                   err=True)
+    if failed:
+        sys.exit(1)
+
+
+@click.group()
+def models() -> None:
+    """Optional language models (stanza's English parser)."""
+
+
+@models.command()
+def download() -> None:
+    """Fetch stanza's English models (needs the internet and `pip install 'narrob-agent[stanza]'`)."""
+    from narrob_agent.narrate.parsing import download_stanza_models
+
+    folder = download_stanza_models(log=lambda msg: click.echo(msg, err=True))
+    click.echo(f"stanza models in {folder}; use them with `narrob annotate --parser stanza`")
+
+
+COMMANDS = [annotate, models]

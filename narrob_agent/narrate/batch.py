@@ -1,0 +1,207 @@
+"""Annotating many story files: input checks, parallel workers, atomic outputs.
+
+:func:`collect_inputs` turns command-line arguments (files, folders, ``-`` for standard input)
+into :class:`StoryInput` s; :func:`read_story` reads one with a clear one-line error for an
+empty, binary or non-UTF-8 file; :func:`annotate_batch` annotates them, in worker processes
+when ``jobs > 1`` (each builds its annotator once), writing every output file atomically as
+soon as it is done, so an interrupted batch keeps every finished file. A file that fails is
+reported in the result and the others carry on.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import sys
+import time
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+from narrob_agent.errors import NarrobError
+from narrob_agent.fileio import atomic_write_text
+from narrob_agent.narrate.formats import FORMATS, SUFFIXES, render
+
+#: Files above this size are refused (a story is rarely more than a few MB).
+MAX_FILE_BYTES = 64 * 1024 * 1024
+STORY_SUFFIXES = (".txt", ".md", ".text", ".story")
+_UMASK = os.umask(0o022)
+os.umask(_UMASK)
+
+
+@dataclass(frozen=True)
+class StoryInput:
+    """One story to annotate: a path (None for standard input) and its output name."""
+
+    name: str  # shown in messages
+    path: Path | None
+    out_name: str  # relative output path without the format's suffix
+
+
+@dataclass(frozen=True)
+class FileResult:
+    name: str
+    output: str | None  # the written file, or the rendered text when writing to stdout
+    sentences: int
+    seconds: float
+    error: str | None = None
+    warning: str | None = None
+
+
+def collect_inputs(args: Iterable[str]) -> list[StoryInput]:
+    """Files as given, folders expanded to their story files (sorted), ``-`` for stdin."""
+    out: list[StoryInput] = []
+    for arg in args:
+        if arg == "-":
+            out.append(StoryInput("<stdin>", None, "stdin"))
+            continue
+        path = Path(arg)
+        if path.is_dir():
+            files = sorted(p for p in path.rglob("*") if p.is_file() and p.suffix.lower() in STORY_SUFFIXES
+                           and not any(part.startswith(".") for part in p.relative_to(path).parts))
+            if not files:
+                raise NarrobError(f"{path}: no story files ({', '.join(STORY_SUFFIXES)}) in this folder")
+            out += [StoryInput(str(p), p, str(p.relative_to(path).with_suffix(""))) for p in files]
+        elif path.exists():
+            out.append(StoryInput(str(path), path, path.stem))
+        else:
+            raise NarrobError(f"{path}: no such file or folder")
+    names = {}
+    for item in out:
+        if item.out_name in names:
+            raise NarrobError(f"{item.name} and {names[item.out_name]} would both be written as "
+                              f"{item.out_name}.*; annotate them in separate runs")
+        names[item.out_name] = item.name
+    return out
+
+
+def decode_story(data: bytes, name: str) -> tuple[str, str | None]:
+    """The text of a story file and a warning (or None); NarrobError for what is no story."""
+    if not data.strip():
+        return "", f"{name}: the file is empty; nothing to annotate"
+    nul = data.find(b"\x00", 0, 1 << 20)
+    if nul >= 0:
+        raise NarrobError(f"{name}: looks like a binary file (NUL byte at offset {nul}), not a text story")
+    if data.startswith(b"\xef\xbb\xbf"):
+        data = data[3:]
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        raise NarrobError(f"{name}: not valid UTF-8 (byte 0x{data[exc.start]:02x} at offset {exc.start}, "
+                          f"line {line}); convert it with e.g. iconv -f latin1 -t utf-8") from None
+    controls = sum(1 for ch in text[:100_000] if ord(ch) < 32 and ch not in "\n\r\t\f\v")
+    if controls > 100:
+        raise NarrobError(f"{name}: {controls} control characters in the first 100,000; not a text story")
+    return text, None
+
+
+def read_story(item: StoryInput) -> tuple[str, str | None]:
+    if item.path is None:
+        data = sys.stdin.buffer.read()
+    else:
+        try:
+            size = item.path.stat().st_size
+            if size > MAX_FILE_BYTES:
+                raise NarrobError(f"{item.name}: {size / 1e6:.0f} MB is more than the "
+                                  f"{MAX_FILE_BYTES / 1e6:.0f} MB a story may have")
+            data = item.path.read_bytes()
+        except OSError as exc:
+            raise NarrobError(f"{item.name}: cannot read ({exc.strerror or exc})") from None
+    return decode_story(data, item.name)
+
+
+# --------------------------------------------------------------------------- workers
+_WORKER: dict = {}
+
+
+def _init_worker(labels: list[dict], config) -> None:
+    from narrob_agent.narrate.pipeline import Annotator
+
+    _WORKER["annotator"] = Annotator(labels, config)
+
+
+def _annotate_one(item: StoryInput, text: str | None, fmt: str, out_dir: str | None) -> FileResult:
+    t0 = time.perf_counter()
+    try:
+        warning = None
+        if text is None:
+            text, warning = read_story(item)
+        annotations = _WORKER["annotator"].annotate_text(text, item.name) if text.strip() else []
+        rendered = render(annotations, fmt, source=item.name)
+        output = rendered
+        if out_dir is not None:
+            target = Path(out_dir) / (item.out_name + SUFFIXES[fmt])
+            atomic_write_text(target, rendered)
+            os.chmod(target, 0o666 & ~_UMASK)  # temp files are created 0600
+            output = str(target)
+        return FileResult(item.name, output, len(annotations), time.perf_counter() - t0, None, warning)
+    except NarrobError as exc:
+        return FileResult(item.name, None, 0, time.perf_counter() - t0, str(exc))
+    except Exception as exc:  # noqa: BLE001 - one bad file must not stop the batch
+        return FileResult(item.name, None, 0, time.perf_counter() - t0, f"{item.name}: {type(exc).__name__}: {exc}")
+
+
+def _star(args) -> FileResult:
+    return _annotate_one(*args)
+
+
+def labels_as_data(labels: Iterable) -> list[dict]:
+    """Plain dicts of a KB's labels (picklable for worker processes)."""
+    out = []
+    for label in labels:
+        get = label.get if isinstance(label, dict) else (lambda k, lab=label: getattr(lab, k, None))
+        out.append({k: get(k) for k in ("gesture", "text", "lemma", "synset")})
+    return out
+
+
+def annotate_batch(items: list[StoryInput], labels: Iterable, config=None, fmt: str = "jsonl",
+                   out_dir: str | Path | None = None, jobs: int = 1,
+                   on_result: Callable[[FileResult], None] | None = None) -> Iterator[FileResult]:
+    """Annotate ``items``; yields one :class:`FileResult` per item, in input order.
+
+    With ``out_dir`` each result is written to ``out_dir/<name><suffix>`` (atomically) by the
+    worker that made it; without it the rendered text is in ``FileResult.output``.
+    """
+    if fmt not in FORMATS:
+        raise NarrobError(f"unknown format {fmt!r}; choose one of {', '.join(FORMATS)}")
+    if jobs < 1:
+        raise NarrobError(f"--jobs must be at least 1; got {jobs}")
+    from narrob_agent.narrate.pipeline import AnnotatorConfig
+
+    config = config or AnnotatorConfig()
+    data = labels_as_data(labels)
+    out = None if out_dir is None else str(out_dir)
+    # Standard input is read here: worker processes do not share it.
+    tasks = []
+    for item in items:
+        text = None
+        if item.path is None:
+            try:
+                text, _warning = read_story(item)
+            except NarrobError as exc:
+                yield FileResult(item.name, None, 0, 0.0, str(exc))
+                continue
+        tasks.append((item, text, fmt, out))
+    jobs = min(jobs, max(1, len(tasks)))
+    if jobs == 1:
+        _init_worker(data, config)
+        for task in tasks:
+            yield _annotate_one(*task)
+        return
+    _ensure_shared_caches(config)
+    ctx = mp.get_context("spawn")  # fork after BLAS/torch threads have started can hang
+    with ctx.Pool(jobs, initializer=_init_worker, initargs=(data, config)) as pool:
+        yield from pool.imap(_star, tasks, chunksize=1)
+
+
+def _ensure_shared_caches(config) -> None:
+    # Build the LSA space once in the parent, so workers only load the cached file.
+    from narrob_agent.narrate.emotion import lsa_space
+
+    if "emotion" in config.pipeline:
+        lsa_space(config.emotion.lsa)
+
+
+def default_jobs() -> int:
+    return max(1, min(4, (os.cpu_count() or 1)))

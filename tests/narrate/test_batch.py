@@ -1,0 +1,106 @@
+"""Batches and the CLI: bad inputs give one clear line, the rest of the batch carries on."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from click.testing import CliRunner
+
+from narrob_agent.cli import main
+from narrob_agent.errors import NarrobError
+from narrob_agent.narrate.batch import annotate_batch, collect_inputs, decode_story
+from narrob_agent.narrate.parsing import MAX_PIECE_CHARS, split_pieces
+
+CINDERELLA = "When they were gone, Cinderella, whose heart was very sad, cried bitterly.\n"
+
+
+@pytest.fixture()
+def stories(tmp_path):
+    folder = tmp_path / "stories"
+    folder.mkdir()
+    (folder / "cinderella.txt").write_text(CINDERELLA)
+    (folder / "storm.txt").write_text("It thundered all night.\n\nThey heard the rain.\n")
+    (folder / "empty.txt").write_bytes(b"")
+    (folder / "binary.txt").write_bytes(b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR")
+    (folder / "latin1.txt").write_bytes("Caf\xe9 au lait.".encode("latin-1"))
+    return folder
+
+
+def test_decode_story_messages():
+    assert decode_story(b"", "a.txt") == ("", "a.txt: the file is empty; nothing to annotate")
+    with pytest.raises(NarrobError, match=r"b.txt: looks like a binary file \(NUL byte at offset 2\)"):
+        decode_story(b"ab\x00cd", "b.txt")
+    with pytest.raises(NarrobError, match=r"c.txt: not valid UTF-8 \(byte 0xe9 at offset 8, line 3\)"):
+        decode_story(b"one\n\ntwo\xe9", "c.txt")
+    assert decode_story("\ufeffHello".encode("utf-8-sig"), "d.txt") == ("Hello", None)
+
+
+def test_a_10_mb_file_is_read_and_cut_into_bounded_pieces():
+    paragraph = "The miller's daughter spun straw into gold, and the king was glad. " * 40
+    data = ("\n\n".join([paragraph] * 3800)).encode()
+    assert len(data) > 10_000_000
+    text, warning = decode_story(data, "big.txt")
+    pieces = split_pieces(text)
+    assert warning is None and max(len(p) for _, p in pieces) <= MAX_PIECE_CHARS
+    assert sum(len(p) for _, p in pieces) >= len(text.replace("\n\n", "")) - 3800 * 2
+
+
+def test_collect_inputs(stories, tmp_path):
+    items = collect_inputs([str(stories), "-"])
+    assert [i.out_name for i in items] == ["binary", "cinderella", "empty", "latin1", "storm", "stdin"]
+    with pytest.raises(NarrobError, match="no such file"):
+        collect_inputs([str(tmp_path / "missing.txt")])
+    with pytest.raises(NarrobError, match="would both be written"):
+        collect_inputs([str(stories / "storm.txt"), str(stories / "storm.txt")])
+
+
+def test_batch_reports_bad_files_and_writes_the_good_ones(stories, tmp_path, plain_labels):
+    out = tmp_path / "out"
+    results = {r.name.rsplit("/", 1)[-1]: r for r in annotate_batch(
+        collect_inputs([str(stories)]), plain_labels, fmt="jsonl", out_dir=out)}
+    assert "binary file" in results["binary.txt"].error
+    assert "not valid UTF-8" in results["latin1.txt"].error
+    assert results["empty.txt"].error is None and "empty" in results["empty.txt"].warning
+    assert (out / "empty.jsonl").read_text() == ""
+    rows = [json.loads(line) for line in (out / "storm.jsonl").read_text().splitlines()]
+    assert [g["gesture"] for r in rows for g in r["gestures"]] == ["ThunderGesture", "HearGesture"]
+    assert sorted(p.name for p in out.iterdir()) == ["cinderella.jsonl", "empty.jsonl", "storm.jsonl"]
+
+
+def test_two_workers_give_the_same_files_as_one(stories, tmp_path, plain_labels):
+    good = [i for i in collect_inputs([str(stories)]) if i.out_name in ("cinderella", "storm")]
+    for jobs in (1, 2):
+        list(annotate_batch(good, plain_labels, fmt="paper", out_dir=tmp_path / f"j{jobs}", jobs=jobs))
+    for name in ("cinderella.paper.txt", "storm.paper.txt"):
+        assert (tmp_path / "j1" / name).read_text() == (tmp_path / "j2" / name).read_text()
+
+
+def test_cli_annotates_files_and_stdin_with_the_built_in_kb(stories, tmp_path):
+    runner = CliRunner()
+    kb = str(tmp_path / "kb")
+    result = runner.invoke(main, ["annotate", str(stories / "cinderella.txt"), "--kb", kb])
+    assert result.exit_code == 0, result.output
+    assert result.output.splitlines()[0].startswith('mood("SADNESS"') and "gesture(CryGesture)" in result.output
+    result = runner.invoke(main, ["annotate", "-", "--format", "naoqi", "--kb", kb], input="It thundered.\n")
+    assert result.exit_code == 0 and "^start(narrob/ThunderGesture) thundered." in result.output
+
+
+def test_cli_batch_with_a_bad_file_exits_1_and_keeps_the_rest(stories, tmp_path):
+    out = tmp_path / "out"
+    result = CliRunner().invoke(main, ["annotate", str(stories), "-o", str(out), "--format", "jsonl",
+                                       "--kb", str(tmp_path / "kb")])
+    assert result.exit_code == 1
+    assert "error: " in result.output and "binary file" in result.output
+    assert "annotated 3 of 5 stories" in result.output
+    assert (out / "cinderella.jsonl").exists() and (out / "storm.jsonl").exists()
+
+
+def test_cli_models_download_without_stanza_says_how_to_install():
+    try:
+        import stanza  # noqa: F401
+        pytest.skip("stanza is installed here; the download itself needs the internet")
+    except ImportError:
+        pass
+    result = CliRunner().invoke(main, ["models", "download"])
+    assert result.exit_code == 2 and "narrob-agent[stanza]" in result.output
