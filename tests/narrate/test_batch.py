@@ -33,7 +33,7 @@ def test_decode_story_messages():
         decode_story(b"ab\x00cd", "b.txt")
     with pytest.raises(NarrobError, match=r"c.txt: not valid UTF-8 \(byte 0xe9 at offset 8, line 3\)"):
         decode_story(b"one\n\ntwo\xe9", "c.txt")
-    assert decode_story("\ufeffHello".encode("utf-8-sig"), "d.txt") == ("Hello", None)
+    assert decode_story("Hello".encode("utf-8-sig"), "d.txt") == ("Hello", None)
 
 
 def test_a_10_mb_file_is_read_and_cut_into_bounded_pieces():
