@@ -51,9 +51,13 @@ class Agreement:
     share: float  # evaluators who agree / all evaluators of the gesture
 
 
+def _to_ms(when: datetime) -> datetime:
+    # owlready2 writes xsd:dateTime to the millisecond: keep no more, so a reload is exact.
+    return when.replace(microsecond=when.microsecond // 1000 * 1000)
+
+
 def _now() -> datetime:
-    # Naive UTC to the second: xsd:dateTime round-trips exactly through owlready2.
-    return datetime.now(timezone.utc).replace(tzinfo=None, microsecond=0)
+    return _to_ms(datetime.now(timezone.utc).replace(tzinfo=None))
 
 
 def _digest(*parts: str) -> str:
@@ -241,7 +245,8 @@ class KnowledgeBase:
     def _make_info(self, g) -> GestureInfo:
         types = tuple(_CLASS_TYPES[c.name] for c in g.is_a if getattr(c, "name", None) in _CLASS_TYPES)
         labels, lemmas, synsets = [], [], []
-        for lab in sorted(g.hasLabel, key=lambda x: (x.createdAt or datetime.min, x.name)):
+        # A stable sort: labels given in the same millisecond keep the order they were added.
+        for lab in sorted(g.hasLabel, key=lambda x: x.createdAt or datetime.min):
             if lab.labelText not in labels:
                 labels.append(lab.labelText)
             lem = lab.hasLemma
@@ -471,7 +476,7 @@ class KnowledgeBase:
         lemma, sense = lemma_and_sense(clean)
         if synset is not None:
             sense = check_synset(synset)
-        when = created.replace(microsecond=0) if created is not None else _now()
+        when = _to_ms(created) if created is not None else _now()
         with self._onto:
             lab = self._onto.Label(f"Label_{_digest(g.name, clean, who, when.isoformat())}")
             lab.labelText = clean
