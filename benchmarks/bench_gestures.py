@@ -1,0 +1,107 @@
+"""Gesture module speed: batch mapping throughput and streaming mimic latency from a named pipe.
+
+1. Batch ``map``: :meth:`SkeletonMapper.map_frames` over 240,000 frames (the demo
+   performers tiled), frames per second; and the whole batch pipeline (despike, map, hold,
+   line of best fit, limits) for comparison.
+2. Streaming mimic: a writer sends NiTE frames (1,080 bytes) down a named pipe at 30
+   frames/s; ``mimic`` reads them with ``nite:PIPE`` and drives the MuJoCo Pepper. The
+   latency is from the moment a frame has been read to the moment its commands were
+   given to the robot (physics stepping and rendering excluded), per frame.
+
+Run: ``.venv/bin/python benchmarks/bench_gestures.py``
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import _report  # noqa: F401  (puts the repository on sys.path)
+import numpy as np
+
+from narrob_agent.gestures import GesturePipeline, SkeletonMapper, mimic, open_source
+from narrob_agent.gestures.demo import PERFORMERS, performer_arrays, performer_frames
+from narrob_agent.gestures.sources import nite_frame_to_bytes
+
+
+def bench_batch(total: int = 240_000) -> list[list]:
+    parts = [performer_arrays(name, duration_s=10.0) for name in sorted(PERFORMERS)]
+    pos = np.concatenate([p[1] for p in parts])
+    quat = np.concatenate([p[2] for p in parts])
+    conf = np.concatenate([p[3] for p in parts])
+    oconf = np.concatenate([p[4] for p in parts])
+    reps = int(np.ceil(total / len(pos)))
+    pos, quat, conf, oconf = (np.concatenate([a] * reps)[:total] for a in (pos, quat, conf, oconf))
+    rows = []
+    for variant in ("exact", "paper"):
+        mapper = SkeletonMapper(variant)
+        mapper.map_frames(pos[:1000], quat[:1000], conf[:1000], oconf[:1000])      # warm up
+        best = min(_timed(lambda: mapper.map_frames(pos, quat, conf, oconf)) for _ in range(3))
+        rows.append([f"map_frames ({variant})", f"{total:,}", f"{best * 1000:.0f} ms", f"{total / best:,.0f}"])
+    n = 20_000
+    t = np.arange(n) / 30.0
+    pipe = GesturePipeline()
+    best = min(_timed(lambda: pipe.run(times_s=t, positions_m=pos[:n], quaternions=quat[:n],
+                                       position_confidence=conf[:n], orientation_confidence=oconf[:n]))
+               for _ in range(2))
+    rows.append(["whole pipeline, batch (despike, map, smooth, limit)", f"{n:,}", f"{best * 1000:.0f} ms",
+                 f"{n / best:,.0f}"])
+    return rows
+
+
+def _timed(fn) -> float:
+    start = time.perf_counter()
+    fn()
+    return time.perf_counter() - start
+
+
+def bench_stream(seconds: float = 10.0, fps: float = 30.0) -> dict:
+    from narrob_agent.robot.sim import SimPepper
+
+    frames = list(performer_frames("wave", duration_s=seconds, fps=fps))
+    with tempfile.TemporaryDirectory() as tmp:
+        fifo = Path(tmp) / "viewer.pipe"
+        os.mkfifo(fifo)
+
+        def writer():
+            with open(fifo, "wb", buffering=0) as pipe:
+                start = time.perf_counter()
+                for i, frame in enumerate(frames):
+                    delay = start + i / fps - time.perf_counter()
+                    if delay > 0:
+                        time.sleep(delay)
+                    pipe.write(nite_frame_to_bytes(frame))
+
+        thread = threading.Thread(target=writer, daemon=True)
+        with SimPepper() as robot:
+            thread.start()
+            wall = time.perf_counter()
+            result = mimic(open_source(f"nite:{fifo}"), robot, settle_s=0.0)
+            wall = time.perf_counter() - wall
+        thread.join()
+    lat = result.latencies_s * 1000
+    return {"frames": result.frames_sent, "wall_s": wall, "fps": result.frames_sent / wall,
+            "p50": np.percentile(lat, 50), "p99": np.percentile(lat, 99), "max": lat.max()}
+
+
+def main() -> None:
+    batch = bench_batch()
+    stream = bench_stream()
+    body = "### Batch mapping (vectorised)\n\n" + _report.table(
+        ["what", "frames", "time", "frames/s"], batch)
+    body += ("\n\n### Streaming mimic from a named pipe (NiTE frames at 30 frames/s, MuJoCo Pepper)\n\n"
+             + _report.table(["frames", "wall time", "frames/s handled", "latency p50", "latency p99", "latency max"],
+                             [[stream["frames"], f"{stream['wall_s']:.2f} s", f"{stream['fps']:.1f}",
+                               f"{stream['p50']:.3f} ms", f"{stream['p99']:.3f} ms", f"{stream['max']:.3f} ms"]]))
+    body += ("\n\nLatency: from a frame read off the pipe to its three joint-group commands given to the "
+             "robot (mapping, despike, smoothing, mirror, limits, `set_targets`); physics stepping and "
+             "rendering excluded. Targets: batch at least 100,000 frames/s, streaming p99 under 2 ms.")
+    print(body)
+    _report.write_section("gestures", "Gestures: mapping throughput and mimic latency", body)
+
+
+if __name__ == "__main__":
+    main()
