@@ -9,6 +9,7 @@ robot parts, report outcomes the dialogue needs back to the engine (as predicate
 
 from __future__ import annotations
 
+import itertools
 import logging
 import threading
 from dataclasses import dataclass
@@ -61,6 +62,9 @@ class _Capture:
         self.spec, self.robot = spec, robot
         self.source = open_source(spec)
         self.live = spec.startswith("nite:")
+        self._iter = iter(self.source)
+        # Read the first frame now, so a source that cannot start fails at StartRecording.
+        self._first = [] if self.live else [f for f in (next(self._iter, None),) if f is not None]
         self._stop = threading.Event()
         self._result = None
         self._error: BaseException | None = None
@@ -70,16 +74,27 @@ class _Capture:
             self._thread.start()
 
     def _frames(self):
-        for frame in self.source:
+        for frame in itertools.chain(self._first, self._iter):
             if self._stop.is_set():
                 return
             yield frame
 
     def _run(self) -> None:
-        from narrob_agent.gestures.modes import mimic
-
         try:
-            self._result = mimic(self._frames(), self.robot)
+            if self.robot is not None:
+                from narrob_agent.gestures.modes import mimic
+
+                self._result = mimic(self._frames(), self.robot).recording
+            else:  # no robot to mirror the user: map the frames to angles only
+                from narrob_agent.gestures.pipeline import GesturePipeline
+                from narrob_agent.gestures.records import Recording
+
+                frames = list(self._frames())
+                if frames:
+                    pipe = GesturePipeline()
+                    cmds = pipe.run(frames)
+                    self._result = Recording.from_angles(cmds.times_s, cmds.angles_rad, source=self.spec,
+                                                         config=pipe.config())
         except BaseException as exc:  # reported by stop()
             self._error = exc
 
@@ -92,7 +107,7 @@ class _Capture:
             self._run()
         if self._error is not None:
             raise self._error
-        return self._result.recording if self._result is not None else None
+        return self._result
 
 
 class Agent:

@@ -1,0 +1,172 @@
+"""Dialogue turn latency: p50 and p99 with >= 2,000 categories and 50 sessions at once.
+
+The knowledge base is the shipped ``kb/aiml`` plus generated categories of the same shapes
+(states with catch-alls and yes/no classification, srai reductions, wildcard questions
+answered by queries, conditions, action tags). Turns are a mix of what users say in the
+scripted dialogues. Robot actions are excluded: the engine returns actions, nothing runs
+them. Measured: the service time of a turn (50 sessions interleaved in one thread), the
+response time with 50 client threads at once (includes waiting for the kernel lock), and
+the cost of persisting each session's log to disk.
+"""
+
+from __future__ import annotations
+
+import random
+import statistics
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _report import table, write_section  # noqa: E402
+
+from narrob_agent.dialogue.engine import DialogueEngine, default_aiml_dir  # noqa: E402
+from narrob_agent.dialogue.events import SessionStore  # noqa: E402
+from narrob_agent.dialogue.queries import QUERIES  # noqa: E402
+from narrob_agent.dialogue.saiml import CompiledKB, compile_dir, compile_text  # noqa: E402
+
+SESSIONS = 50
+TURNS_PER_SESSION = 60
+_WORDS = ("castle dragon princess lantern river forest shoe bell key kitten owl storm ship "
+          "garden tower wizard apple mirror candle bridge wolf star moon queen cobbler").split()
+
+
+def generated_aiml(n_states: int = 24, per_state: int = 40, n_global: int = 900, seed: int = 0) -> str:
+    """S-AIML text with categories shaped like kb/aiml's."""
+    rng = random.Random(seed)
+    out = ['<?xml version="1.0" encoding="UTF-8"?>', '<aiml version="1.0.1">']
+    for i in range(n_global):
+        a, b = rng.sample(_WORDS, 2)
+        shape = i % 6
+        if shape == 0:
+            out.append(f"<category><pattern>WHAT IS THE {a.upper()} OF {b.upper()} {i}</pattern><template>"
+                       f"<think><query name=\"concept\" as=\"d\"><param name=\"text\">{a} {b}</param></query></think>"
+                       f"<condition name=\"d_count\"><li value=\"0\">No {a}.</li><li><get name=\"d\"/></li></condition>"
+                       "</template></category>")
+        elif shape == 1:
+            out.append(f"<category><pattern>TELL ME ABOUT THE {a.upper()} {i} *</pattern>"
+                       f"<template><srai>DESCRIBE <star/></srai></template></category>")
+        elif shape == 2:
+            out.append(f"<category><pattern>* {a.upper()} {b.upper()} {i}</pattern>"
+                       f"<template>You said <star/> about the {a}.</template></category>")
+        elif shape == 3:
+            out.append(f"<category><pattern>SHOW ME THE {a.upper()} DANCE {i}</pattern>"
+                       f"<template><perform>{a} dance</perform>Here it is.</template></category>")
+        elif shape == 4:
+            out.append(f"<category><pattern>DO YOU LIKE {a.upper()} {i}</pattern><template><random>"
+                       f"<li>I like {a}.</li><li>{a.capitalize()} is fine.</li></random></template></category>")
+        else:
+            out.append(f"<category><pattern>MY FAVOURITE {a.upper()} IS * {i}</pattern><template>"
+                       f"<think><set name=\"fav{i % 7}\"><star/></set></think>Noted.</template></category>")
+    for s in range(n_states):
+        out.append(f'<state name="gen_state_{s}">')
+        out.append("<category><pattern>*</pattern><template><think><set name=\"answer\">"
+                   "<srai scope=\"global\">YESNO <star/></srai></set></think><condition name=\"answer\">"
+                   f"<li value=\"yes\"><transition to=\"global\"/>Yes in {s}.</li>"
+                   f"<li value=\"no\"><transition to=\"global\"/>No in {s}.</li>"
+                   "<li>Please say yes or no.</li></condition></template></category>")
+        for j in range(per_state - 1):
+            a = rng.choice(_WORDS)
+            out.append(f"<category><pattern>{a.upper()} STEP {s} {j} *</pattern>"
+                       f"<template><emotion name=\"joy\"/>Step <star/> of {s}.</template></category>")
+        out.append("</state>")
+    out.append("</aiml>")
+    return "\n".join(out)
+
+
+def build(store=None) -> tuple[DialogueEngine, float]:
+    t0 = time.perf_counter()
+    shipped = compile_dir(default_aiml_dir(), queries=QUERIES)
+    extra = compile_text(generated_aiml(), where="generated.aiml", queries=QUERIES)
+    kb = CompiledKB(shipped.categories + extra.categories, shipped.states | extra.states, shipped.files)
+    rows = {"stories": ["The Kitten Who Got Lost", "Mira and the Magic Shoe"], "gestures": ["wave", "come here"]}
+
+    def query(name, params):
+        return rows.get(name, ["a small grey kitten"] if params.get("text") == "milo" else [])
+
+    engine = DialogueEngine(kb, query=query, store=store)
+    return engine, time.perf_counter() - t0
+
+
+TURNS = ["hello", "my name is Anna", "what stories do you know", "who is milo", "what is a dragon",
+         "show me the wave gesture", "what gestures do you know", "how are you",
+         "NarRob, please pay attention to this new gesture", "end of gesture", "yes it has",
+         "call it come here", "tell me a story", "never mind", "tell me about the castle 7 tower",
+         "blah blah blah", "what is the bell of key 12", "why is the sky blue", "thank you"]
+
+
+def run_interleaved(engine: DialogueEngine) -> list[float]:
+    times = []
+    for k in range(TURNS_PER_SESSION):
+        for s in range(SESSIONS):
+            text = TURNS[(k + s) % len(TURNS)]
+            sid = f"s{s}"
+            t0 = time.perf_counter()
+            result = engine.turn(sid, text)
+            # Outcomes the agent would report (not timed as robot work: they are engine turns).
+            for action in result.actions:
+                if action.name == "StopRecording":
+                    engine.report(sid, "recording stopped", {"recording_frames": 120})
+            times.append(time.perf_counter() - t0)
+    return times
+
+
+def run_threads(engine: DialogueEngine) -> list[float]:
+    times: list[float] = []
+    lock = threading.Lock()
+
+    def client(s):
+        mine = []
+        for k in range(TURNS_PER_SESSION):
+            t0 = time.perf_counter()
+            engine.turn(f"t{s}", TURNS[(k + s) % len(TURNS)])
+            mine.append(time.perf_counter() - t0)
+        with lock:
+            times.extend(mine)
+
+    threads = [threading.Thread(target=client, args=(s,)) for s in range(SESSIONS)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    return times
+
+
+def pct(values: list[float], q: float) -> float:
+    return statistics.quantiles(values, n=1000)[int(q * 10) - 1] * 1000
+
+
+def main() -> None:
+    engine, build_s = build()
+    n = engine.kernel.numCategories()
+    assert n >= 2000, n
+    run_interleaved(engine)  # warm up (first sessions, caches)
+    engine, _ = build()
+    service = run_interleaved(engine)
+    engine, _ = build()
+    threaded = run_threads(engine)
+    with tempfile.TemporaryDirectory() as tmp:
+        disk_engine, _ = build(SessionStore(tmp))
+        disk = run_interleaved(disk_engine)
+    rows = []
+    for name, values in (("service time, 50 sessions interleaved (memory)", service),
+                         ("response time, 50 client threads (memory)", threaded),
+                         ("service time, 50 sessions, session logs saved to disk", disk)):
+        rows.append([name, len(values), f"{pct(values, 50):.3f}", f"{pct(values, 99):.3f}",
+                     f"{max(values) * 1000:.2f}"])
+        print(rows[-1])
+    body = (f"{n} categories ({len(engine.kernel.states())} states; the shipped kb/aiml plus generated "
+            f"categories of the same shapes), compiled and loaded in {build_s:.2f} s; "
+            f"{SESSIONS} sessions, {TURNS_PER_SESSION} turns each, a mix of the scripted dialogues' "
+            "turns. Robot actions are excluded (the engine only returns them); queries answer from memory.\n\n"
+            + table(["measure", "turns", "p50 (ms)", "p99 (ms)", "max (ms)"], rows)
+            + "\n\nTarget: p99 under 5 ms. The threaded response time includes waiting for the kernel "
+              "lock, which serialises turns (one shared kernel); the disk rows include writing each "
+              "session's JSON log atomically (temp file, fsync, rename) after every turn.")
+    write_section("dialogue", "Dialogue turn latency (S-AIML engine)", body)
+
+
+if __name__ == "__main__":
+    main()

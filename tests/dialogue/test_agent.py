@@ -1,0 +1,54 @@
+"""The agent carries actions out on the real parts: recording from a demo: source drives the
+simulated Pepper, playback replays it, emotions light the LEDs, failures become replies."""
+
+from __future__ import annotations
+
+import math
+
+from narrob_agent.agent import EXPRESSIONS, build_agent
+from narrob_agent.robot.joints import JOINT_LIMITS
+
+
+def test_acquisition_moves_the_simulated_robot(tmp_path):
+    agent = build_agent(tmp_path / "kb", source="demo:wave", sessions_dir=tmp_path / "s")
+    robot = agent.robot
+    agent.handle("a", "pay attention to this new gesture")
+    start = robot.time
+    turn = agent.handle("a", "end of gesture")
+    assert [a.name for a in turn.actions] == ["StopRecording", "PlayBack"]
+    # Mimic while recording and the playback each take the gesture's own time (~4 s).
+    assert robot.time - start > 7.5
+    for name, angle in robot.angles().items():
+        lo, hi = JOINT_LIMITS[name]
+        assert math.isfinite(angle) and lo - 1e-3 <= angle <= hi + 1e-3
+
+
+def test_emotion_lights_the_eyes(tmp_path):
+    agent = build_agent(tmp_path / "kb", sessions_dir=tmp_path / "s")
+    agent.handle("e", "show me how you look when you are angry")
+    want = EXPRESSIONS["anger"][0]
+    assert all(abs(a - b) < 1e-6 for a, b in zip(agent.robot.led("eyes"), want))
+    assert agent.engine.predicates("e")["mood"] == "anger"
+
+
+def test_playback_after_a_restart_fails_gracefully(tmp_path):
+    def make():
+        return build_agent(tmp_path / "kb", sessions_dir=tmp_path / "s", robot=False)
+
+    first = make()
+    first.handle("r", "watch this")
+    assert first.handle("r", "end of gesture").state == "confirming"
+    # A new process resumes the session (state confirming) but not the recording in memory.
+    turn = make().handle("r", "again")
+    assert turn.replies[-1] == ("I could not repeat the gesture: there is no recording to play back. "
+                                "Shall I record it again?")
+    assert turn.state == "offer_retry"
+
+
+def test_a_bad_source_is_reported_in_the_dialogue(tmp_path):
+    agent = build_agent(tmp_path / "kb", source="demo:no-such-move", sessions_dir=tmp_path / "s", robot=False)
+    turn = agent.handle("b", "pay attention to this new gesture")
+    assert turn.replies[0] == "Ok. I am waiting and recording"
+    assert turn.replies[1].startswith("I could not record the gesture: ")
+    assert "no-such-move" in turn.replies[1]
+    assert turn.state == "global"
