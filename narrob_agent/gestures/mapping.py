@@ -27,7 +27,7 @@ import numpy as np
 
 from narrob_agent.errors import NarrobError
 from narrob_agent.gestures.records import RECORD_JOINTS
-from narrob_agent.gestures.skeleton import MIN_CONFIDENCE, J, SkeletonFrame, part_valid
+from narrob_agent.gestures.skeleton import MIN_CONFIDENCE, PART_JOINTS, J, SkeletonFrame, part_valid
 
 VARIANTS = ("exact", "paper")
 #: Column of each joint in a (n, 12) angle array.
@@ -166,8 +166,14 @@ class SkeletonMapper:
 
     def map_frame(self, frame: SkeletonFrame) -> MappedFrames:
         """Map one frame of a stream, holding undefined angles from the previous frame."""
-        out = self._map(frame.positions_m[None], frame.quaternions[None], frame.position_confidence[None],
-                        frame.orientation_confidence[None], self._previous)
+        if self.variant == "exact":
+            # The live path: the same formulas on Python floats, several times quicker than
+            # numpy on 1-row arrays (tests check it against the batch path).
+            self._check()
+            out = self._exact_one(frame)
+        else:
+            out = self._map(frame.positions_m[None], frame.quaternions[None], frame.position_confidence[None],
+                            frame.orientation_confidence[None], self._previous)
         row = out.angles_rad[0]
         if self._previous is None:
             self._previous = row.copy()
@@ -189,7 +195,7 @@ class SkeletonMapper:
         oconf = np.zeros((n, 15)) if orientation_confidence is None else np.asarray(orientation_confidence, float)
         with np.errstate(invalid="ignore", divide="ignore"):
             if self.variant == "exact":
-                angles = self._exact(pos, quat, oconf, previous)
+                angles = self._exact(pos, quat, oconf, previous, valid)
             else:
                 angles = self._paper(pos)
         angles[:, COL["LWristYaw"]] = self.wrist_yaw_rad
@@ -200,7 +206,7 @@ class SkeletonMapper:
             valid[:, part] &= ~bad
         return MappedFrames(angles, valid)
 
-    def _exact(self, pos: np.ndarray, quat: np.ndarray, oconf: np.ndarray, previous) -> np.ndarray:
+    def _exact(self, pos: np.ndarray, quat: np.ndarray, oconf: np.ndarray, previous, valid) -> np.ndarray:
         n = len(pos)
         R = body_frames(pos)
         out = np.zeros((n, 12))
@@ -233,7 +239,8 @@ class SkeletonMapper:
                 elbow_roll, elbow_yaw = bend, np.arctan2(lz, ly)
             straight = ~(bend >= self.straight_elbow_rad)
             prev = None if previous is None else previous[base + 2]
-            elbow_yaw = _hold(elbow_yaw, straight | ~np.isfinite(elbow_yaw), prev)
+            # Hold from the last frame where this arm was tracked and bent.
+            elbow_yaw = _hold(elbow_yaw, straight | ~np.isfinite(elbow_yaw) | ~valid[:, base // 5], prev)
             out[:, base + 0] = pitch
             out[:, base + 1] = roll
             out[:, base + 2] = elbow_yaw
@@ -249,6 +256,76 @@ class SkeletonMapper:
         else:
             out[:, 11] = 0.0
         return out
+
+    def _exact_one(self, frame: SkeletonFrame) -> MappedFrames:
+        pos = frame.positions_m.tolist()
+        conf = frame.position_confidence.tolist()
+        ok = [all(math.isfinite(c) for c in p) and abs(p[0]) + abs(p[1]) + abs(p[2]) > 1e-9
+              and (conf[i] if math.isfinite(conf[i]) else 0.0) >= self.min_confidence
+              for i, p in enumerate(pos)]
+        valid = [all(ok[j] for j in PART_JOINTS[part]) for part in ("left_arm", "right_arm", "head")]
+        nan = float("nan")
+        out = [nan] * 12
+
+        def sub(a, b):
+            return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+        def dot(a, b):
+            return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+        def unit(a):
+            n = math.sqrt(dot(a, a))
+            return (a[0] / n, a[1] / n, a[2] / n) if n > 0 else (nan, nan, nan)
+
+        if any(valid):
+            y = unit(sub(pos[J.LEFT_SHOULDER], pos[J.RIGHT_SHOULDER]))
+            up = sub(pos[J.NECK], pos[J.TORSO])
+            k = dot(up, y)
+            z = unit((up[0] - k * y[0], up[1] - k * y[1], up[2] - k * y[2]))
+            x = (y[1] * z[2] - y[2] * z[1], y[2] * z[0] - y[0] * z[2], y[0] * z[1] - y[1] * z[0])
+
+            def body(v):
+                return (dot(x, v), dot(y, v), dot(z, v))
+
+            prev = self._previous
+            for part, (s_i, e_i, h_i), base, left in ((0, (J.LEFT_SHOULDER, J.LEFT_ELBOW, J.LEFT_HAND), 0, True),
+                                                      (1, (J.RIGHT_SHOULDER, J.RIGHT_ELBOW, J.RIGHT_HAND), 5, False)):
+                if not valid[part]:
+                    continue
+                u = unit(body(sub(pos[e_i], pos[s_i])))
+                f = unit(body(sub(pos[h_i], pos[e_i])))
+                if not all(math.isfinite(c) for c in u + f):
+                    continue
+                roll = math.asin(min(1.0, max(-1.0, u[1])))
+                pitch = math.atan2(-u[2], u[0])
+                fade = min(1.0, max(0.0, (abs(roll) - self.singular_roll_rad) / 0.1))
+                pitch *= 1.0 - fade * fade * (3 - 2 * fade)
+                cp, sp, cr, sr = math.cos(pitch), math.sin(pitch), math.cos(roll), math.sin(roll)
+                fx1 = cp * f[0] - sp * f[2]
+                lz = sp * f[0] + cp * f[2]
+                ly = -sr * fx1 + cr * f[1]
+                bend = math.acos(min(1.0, max(-1.0, dot(u, f))))
+                yaw = math.atan2(-lz, -ly) if left else math.atan2(lz, ly)
+                if not bend >= self.straight_elbow_rad and prev is not None and math.isfinite(prev[base + 2]):
+                    yaw = float(prev[base + 2])
+                out[base:base + 5] = [pitch, roll, yaw, -bend if left else bend, self.wrist_yaw_rad]
+            if valid[2]:
+                qw, qx, qy, qz = frame.quaternions[J.HEAD].tolist()
+                facing = (-2 * (qx * qz + qw * qy), -2 * (qy * qz - qw * qx), -(1 - 2 * (qx * qx + qy * qy)))
+                fb = body(facing)
+                trusted = frame.orientation_confidence[J.HEAD] >= self.min_orientation_confidence
+                out[10] = math.atan2(fb[1], fb[0]) if trusted else 0.0
+                if self.head_pitch == "orientation" and trusted:
+                    out[11] = math.atan2(-fb[2], math.hypot(fb[0], fb[1]))
+                else:
+                    out[11] = 0.0
+        angles = np.array([out])
+        flags = np.array([valid])
+        for part, cols in ((0, slice(0, 5)), (1, slice(5, 10)), (2, slice(10, 12))):
+            if not np.isfinite(angles[0, cols]).all():
+                angles[0, cols] = np.nan
+                flags[0, part] = False
+        return MappedFrames(angles, flags)
 
     @staticmethod
     def _paper_left(pos: np.ndarray, s_i: int, e_i: int, w_i: int) -> np.ndarray:

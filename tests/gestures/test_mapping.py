@@ -144,3 +144,20 @@ def test_numpy_arm_agrees_with_the_robot_forward_kinematics():
             worst = max(worst, np.degrees(np.arccos(min(1.0, cos))))
     del rng
     assert worst < 6.0        # the elbow's 15 mm offset is left out (about 4.7 degrees at most)
+
+
+def test_streaming_path_equals_the_batch_path_on_noisy_turned_poses():
+    from narrob_agent.gestures.skeleton import SkeletonFrame
+
+    angles = sample_poses(1500, seed=9)
+    pos, quat, oconf = place(angles, "kinect", seed=9)
+    conf = np.ones((len(pos), 15))
+    conf[::7, J.RIGHT_ELBOW] = 0.0                  # some untracked right arms
+    for variant in ("exact", "paper"):
+        batch = SkeletonMapper(variant).map_frames(pos, quat, conf, oconf)
+        m = SkeletonMapper(variant)
+        stream = [m.map_frame(SkeletonFrame(0.0, pos[i], quat[i], conf[i], oconf[i])) for i in range(len(pos))]
+        angles_s = np.concatenate([s.angles_rad for s in stream])
+        valid_s = np.concatenate([s.valid for s in stream])
+        assert (valid_s == batch.valid).all()
+        assert np.allclose(angles_s, batch.angles_rad, atol=1e-9, equal_nan=True)
