@@ -14,8 +14,9 @@ Run: ``.venv/bin/python benchmarks/bench_gestures.py``
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 
@@ -58,30 +59,35 @@ def _timed(fn) -> float:
     return time.perf_counter() - start
 
 
+_VIEWER = """
+import sys, time
+data, fifo, fps = open(sys.argv[1], "rb").read(), sys.argv[2], float(sys.argv[3])
+with open(fifo, "wb", buffering=0) as pipe:
+    start = time.perf_counter()
+    for i in range(len(data) // 1080):
+        delay = start + i / fps - time.perf_counter()
+        if delay > 0:
+            time.sleep(delay)
+        pipe.write(data[i * 1080:(i + 1) * 1080])
+"""
+
+
 def bench_stream(seconds: float = 10.0, fps: float = 30.0) -> dict:
     from narrob_agent.robot.sim import SimPepper
 
     frames = list(performer_frames("wave", duration_s=seconds, fps=fps))
     with tempfile.TemporaryDirectory() as tmp:
         fifo = Path(tmp) / "viewer.pipe"
+        data = Path(tmp) / "frames.bin"
+        data.write_bytes(b"".join(nite_frame_to_bytes(f) for f in frames))
         os.mkfifo(fifo)
-
-        def writer():
-            with open(fifo, "wb", buffering=0) as pipe:
-                start = time.perf_counter()
-                for i, frame in enumerate(frames):
-                    delay = start + i / fps - time.perf_counter()
-                    if delay > 0:
-                        time.sleep(delay)
-                    pipe.write(nite_frame_to_bytes(frame))
-
-        thread = threading.Thread(target=writer, daemon=True)
+        # The Viewer is another process (as in the paper), pacing frames at ``fps``.
+        viewer = subprocess.Popen([sys.executable, "-c", _VIEWER, str(data), str(fifo), str(fps)])
         with SimPepper() as robot:
-            thread.start()
             wall = time.perf_counter()
             result = mimic(open_source(f"nite:{fifo}"), robot, settle_s=0.0)
             wall = time.perf_counter() - wall
-        thread.join()
+        viewer.wait(timeout=60)
     lat = result.latencies_s * 1000
     return {"frames": result.frames_sent, "wall_s": wall, "fps": result.frames_sent / wall,
             "p50": np.percentile(lat, 50), "p99": np.percentile(lat, 99), "max": lat.max()}
