@@ -11,6 +11,7 @@ the cost of persisting each session's log to disk.
 
 from __future__ import annotations
 
+import os
 import random
 import statistics
 import sys
@@ -97,12 +98,15 @@ TURNS = ["hello", "my name is Anna", "what stories do you know", "who is milo", 
          "blah blah blah", "what is the bell of key 12", "why is the sky blue", "thank you"]
 
 
-def run_interleaved(engine: DialogueEngine) -> list[float]:
+def run_interleaved(engine: DialogueEngine, cpu: list[float] | None = None) -> list[float]:
+    """Wall-clock seconds per turn; ``cpu`` collects this thread's CPU seconds per turn
+    (what the turn costs when no other process takes the core away)."""
     times = []
     for k in range(TURNS_PER_SESSION):
         for s in range(SESSIONS):
             text = TURNS[(k + s) % len(TURNS)]
             sid = f"s{s}"
+            c0 = time.thread_time()
             t0 = time.perf_counter()
             result = engine.turn(sid, text)
             # Outcomes the agent would report (not timed as robot work: they are engine turns).
@@ -110,6 +114,8 @@ def run_interleaved(engine: DialogueEngine) -> list[float]:
                 if action.name == "StopRecording":
                     engine.report(sid, "recording stopped", {"recording_frames": 120})
             times.append(time.perf_counter() - t0)
+            if cpu is not None:
+                cpu.append(time.thread_time() - c0)
     return times
 
 
@@ -144,7 +150,8 @@ def main() -> None:
     assert n >= 2000, n
     run_interleaved(engine)  # warm up (first sessions, caches)
     engine, _ = build()
-    service = run_interleaved(engine)
+    cpu: list[float] = []
+    service = run_interleaved(engine, cpu)
     engine, _ = build()
     threaded = run_threads(engine)
     with tempfile.TemporaryDirectory() as tmp:
@@ -152,6 +159,7 @@ def main() -> None:
         disk = run_interleaved(disk_engine)
     rows = []
     for name, values in (("service time, 50 sessions interleaved (memory)", service),
+                         ("CPU time of the same turns (thread_time)", cpu),
                          ("response time, 50 client threads (memory)", threaded),
                          ("service time, 50 sessions, session logs saved to disk", disk)):
         rows.append([name, len(values), f"{pct(values, 50):.3f}", f"{pct(values, 99):.3f}",
@@ -165,6 +173,9 @@ def main() -> None:
             + "\n\nTarget: p99 under 5 ms. The threaded response time includes waiting for the kernel "
               "lock, which serialises turns (one shared kernel); the disk rows include writing each "
               "session's JSON log atomically (temp file, fsync, rename) after every turn.")
+    load = os.getloadavg()[0]
+    body += (f"\n\nLoad average while measuring: {load:.1f} on {os.cpu_count()} cores (other work on the "
+             "machine preempts some turns; the CPU-time row is what a turn itself costs).")
     write_section("dialogue", "Dialogue turn latency (S-AIML engine)", body)
 
 

@@ -18,8 +18,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from narrob_agent.dialogue.actions import Action
-from narrob_agent.dialogue.events import (BotSaid, Event, Failure, OutcomeReported, PredicateSet,
-                                          SessionStore, UserSaid, check_session_id, replay)
+from narrob_agent.dialogue.events import (MAX_EVENTS, BotSaid, Event, Failure, OutcomeReported,
+                                          PredicateSet, SessionStore, UserSaid, check_session_id,
+                                          compact, replay)
 from narrob_agent.dialogue.kernel import SAimlKernel, TurnContext, clean_text, split_sentences
 from narrob_agent.dialogue.saiml import GLOBAL, CompiledKB, compile_dir
 from narrob_agent.errors import NarrobError
@@ -180,5 +181,7 @@ class DialogueEngine:
                 out.append(reply)
                 del out[:-k._maxHistorySize]
                 events.append(BotSaid(reply))
+            if len(events) > MAX_EVENTS:  # bounded memory and file size in long sessions
+                events[:] = compact(events)
             self.store.save(session_id, events)
             return TurnResult(reply, actions, k.getPredicate("state", session_id) or GLOBAL)

@@ -9,13 +9,34 @@ every turn, so a new process resumes a conversation where it stopped.
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
 import re
+import tempfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from narrob_agent.errors import NarrobError
-from narrob_agent.fileio import atomic_write_text
+
+
+def _replace_text(path: Path, text: str) -> None:
+    """Write atomically (temp file beside it + ``os.replace``) but without fsync.
+
+    A session log is rewritten after every turn; a reader or a killed process still sees
+    the old log or the new one, never a part. Only a power cut may lose the last turns, and
+    fsync per turn would cost several milliseconds (``fileio.atomic_write_text`` fsyncs).
+    """
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as handle:
+            handle.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
 
 FORMAT = "narrob-session"
 VERSION = 1
@@ -118,39 +139,88 @@ def replay(events: list[Event], history: int = 10) -> Replayed:
     return Replayed(predicates, inputs[-history:], replies[-history:])
 
 
+def compact(events: list[Event], history: int = 10) -> list[Event]:
+    """A shorter log that replays to the same session: the current predicates, then the
+    last ``history`` exchanges. Used when a log grows past :data:`MAX_EVENTS`."""
+    state = replay(events, history)
+    out: list[Event] = [PredicateSet(k, v) for k, v in state.predicates.items()]
+    out += [UserSaid(t) for t in state.inputs]
+    out += [BotSaid(t) for t in state.replies]
+    return out
+
+
+#: A session log longer than this is compacted (by the engine, after a turn).
+MAX_EVENTS = 5000
+
+
 class SessionStore:
-    """One ``<id>.json`` per session in ``folder``; ``None`` folder keeps nothing on disk."""
+    """One ``<id>.jsonl`` per session in ``folder``; ``None`` folder keeps nothing on disk.
+
+    The first line is a header (``{"format": "narrob-session", "version": 1, ...}``), then
+    one event per line. A turn appends its new events (one ``write`` of whole lines), so the
+    cost of saving does not grow with the session; a log that the engine compacted, or
+    that this store did not write, is rewritten atomically (temp file + ``os.replace``).
+    A last line cut short (a process killed mid-write) is ignored on load; damage
+    anywhere else is an error naming the file and line.
+    """
 
     def __init__(self, folder: str | Path | None):
         self.folder = Path(folder) if folder is not None else None
+        self._saved: dict[str, tuple[int, Event | None]] = {}  # id -> (events on disk, last one)
 
     def path(self, session_id: str) -> Path | None:
         check_session_id(session_id)
-        return None if self.folder is None else self.folder / f"{session_id}.json"
+        return None if self.folder is None else self.folder / f"{session_id}.jsonl"
 
     def load(self, session_id: str) -> list[Event]:
         path = self.path(session_id)
         if path is None or not path.exists():
             return []
         try:
-            obj = json.loads(path.read_text(encoding="utf-8"))
-            if obj.get("format") != FORMAT:
-                raise ValueError(f"not a {FORMAT} file")
-            if obj.get("version") != VERSION:
-                raise ValueError(f"version {obj.get('version')!r}, expected {VERSION}")
-            return [event_from_json(e) for e in obj["events"]]
-        except (ValueError, KeyError, TypeError, AttributeError, NarrobError) as exc:
-            raise NarrobError(f"{path}: damaged session log: {exc}") from None
+            lines = path.read_text(encoding="utf-8").split("\n")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise NarrobError(f"{path}: cannot read session log: {exc}") from None
+        complete = lines[:-1]  # text after the last newline is a cut-short write
+        events: list[Event] = []
+        for number, line in enumerate(complete, 1):
+            try:
+                obj = json.loads(line)
+                if number == 1:
+                    if not isinstance(obj, dict) or obj.get("format") != FORMAT:
+                        raise ValueError(f"not a {FORMAT} file")
+                    if obj.get("version") != VERSION:
+                        raise ValueError(f"version {obj.get('version')!r}, expected {VERSION}")
+                    continue
+                events.append(event_from_json(obj))
+            except (ValueError, KeyError, TypeError, AttributeError, NarrobError) as exc:
+                raise NarrobError(f"{path}:{number}: damaged session log: {exc}") from None
+        if not complete:
+            raise NarrobError(f"{path}:1: damaged session log: no header line")
+        if lines[-1]:  # a cut-short tail: the next save rewrites the file without it
+            self._saved[session_id] = (-1, None)
+        else:
+            self._saved[session_id] = (len(events), events[-1] if events else None)
+        return events
 
     def save(self, session_id: str, events: list[Event]) -> None:
         path = self.path(session_id)
         if path is None:
             return
-        body = {"format": FORMAT, "version": VERSION, "session": session_id,
-                "events": [e.to_json() for e in events]}
-        atomic_write_text(path, json.dumps(body, ensure_ascii=False, indent=0) + "\n")
+        count, last = self._saved.get(session_id, (-1, None))
+        appendable = (0 <= count <= len(events) and path.exists()
+                      and (count == 0 or events[count - 1] is last))
+        if appendable:
+            if count < len(events):
+                lines = [json.dumps(e.to_json(), ensure_ascii=False) for e in events[count:]]
+                with open(path, "a", encoding="utf-8") as handle:
+                    handle.write("\n".join(lines) + "\n")
+        else:
+            header = json.dumps({"format": FORMAT, "version": VERSION, "session": session_id})
+            lines = [json.dumps(e.to_json(), ensure_ascii=False) for e in events]
+            _replace_text(path, "\n".join([header] + lines) + "\n")
+        self._saved[session_id] = (len(events), events[-1] if events else None)
 
     def sessions(self) -> list[str]:
         if self.folder is None or not self.folder.is_dir():
             return []
-        return sorted(p.stem for p in self.folder.glob("*.json"))
+        return sorted(p.stem for p in self.folder.glob("*.jsonl"))

@@ -184,6 +184,7 @@ class SAimlKernel(aiml.Kernel):
         for name in self._REFUSED_PROCESSORS:
             self._elementProcessors.pop(name, None)
         self._brains: dict[tuple[str, str], StateBrain] = {}
+        self._word_cache: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {}
         self._ctx: TurnContext | None = None
         self.setBotPredicate("name", bot_name)
         self._elementProcessors.update({
@@ -238,6 +239,15 @@ class SAimlKernel(aiml.Kernel):
     # -- normalising and matching ---------------------------------------------------------
     def words(self, text: str) -> tuple[list[str], list[str]]:
         """(upper-case words for matching, the same words as the user spelled them)."""
+        cached = self._word_cache.get(text)
+        if cached is None:
+            cached = self._words(text)
+            if len(self._word_cache) >= 4096:  # a bound, not an LRU: turns repeat few texts
+                self._word_cache.clear()
+            self._word_cache[text] = cached
+        return list(cached[0]), list(cached[1])
+
+    def _words(self, text: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
         text = self._subbers["normal"].sub(text)
         text = _POSSESSIVE.sub("", text)
         display = []
@@ -246,7 +256,7 @@ class SAimlKernel(aiml.Kernel):
             pieces = re.split(r"[^\w]+|_", raw)
             display += [p for p in (_word_chars(x) for x in pieces) if p]
         display = display[:MAX_WORDS]
-        return [w.upper() for w in display], display
+        return tuple(w.upper() for w in display), tuple(display)
 
     def strip_fillers(self, words: list[str], display: list[str]) -> tuple[list[str], list[str]]:
         """Drop :data:`LEADING_FILLERS` and :data:`TRAILING_FILLERS` while other words remain."""

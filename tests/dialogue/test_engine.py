@@ -170,17 +170,31 @@ def test_sessions_persist_and_resume(tmp_path):
     again = _engine(store=SessionStore(tmp_path))
     assert again.state("kid-1") == "busy"
     assert again.turn("kid-1", "free").reply == "free"
-    data = json.loads((tmp_path / "kid-1.json").read_text())
-    assert data["format"] == "narrob-session"
-    kinds = [ev["event"] for ev in data["events"]]
+    lines = (tmp_path / "kid-1.jsonl").read_text().splitlines()
+    assert json.loads(lines[0])["format"] == "narrob-session"
+    kinds = [json.loads(line)["event"] for line in lines[1:]]
     assert {"UserSaid", "RuleMatched", "PredicateSet", "BotSaid", "ActionRequested"} <= set(kinds)
     assert not [p for p in tmp_path.iterdir() if p.suffix == ".tmp"]
 
 
 def test_a_damaged_session_log_is_named(tmp_path):
-    (tmp_path / "s1.json").write_text("{not json")
-    with pytest.raises(NarrobError, match=r"s1\.json: damaged session log"):
+    (tmp_path / "s1.jsonl").write_text('{"format": "narrob-session", "version": 1}\n{not json\n')
+    with pytest.raises(NarrobError, match=r"s1\.jsonl:2: damaged session log"):
         _engine(store=SessionStore(tmp_path)).turn("s1", "hello")
+
+
+def test_a_log_cut_short_by_a_crash_resumes(tmp_path):
+    e = _engine(store=SessionStore(tmp_path))
+    e.turn("c", "start")
+    path = tmp_path / "c.jsonl"
+    with open(path, "a", encoding="utf-8") as handle:
+        handle.write('{"event": "UserSaid", "te')  # the process died in the middle of a write
+    again = _engine(store=SessionStore(tmp_path))
+    assert again.state("c") == "busy"
+    again.turn("c", "free")
+    assert _engine(store=SessionStore(tmp_path)).state("c") == "global"
+    for line in path.read_text().splitlines():
+        json.loads(line)
 
 
 @pytest.mark.parametrize("bad", ["../etc/passwd", "", "a/b", "x" * 65, ".hidden"])
@@ -211,3 +225,20 @@ def test_many_sessions_at_once():
         t.join()
     assert not errors
     assert len(e.sessions()) == 12
+
+
+def test_long_sessions_are_compacted_without_changing_them(tmp_path, monkeypatch):
+    import narrob_agent.dialogue.engine as engine_module
+    from narrob_agent.dialogue.events import replay
+
+    monkeypatch.setattr(engine_module, "MAX_EVENTS", 40)
+    e = _engine(store=SessionStore(tmp_path))
+    for i in range(30):
+        e.turn("long", f"set answer v{i}")
+        e.turn("long", "colour question")
+    assert len(e.events("long")) <= 40 + 12
+    before = replay(e.events("long"))
+    resumed = _engine(store=SessionStore(tmp_path))
+    assert resumed.predicates("long")["answer"] == "v29"
+    assert resumed.turn("long", "green").reply == "I like green too."
+    assert before.predicates["answer"] == "v29"
