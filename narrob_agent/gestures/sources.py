@@ -245,22 +245,29 @@ def _jsonl_frames(path: Path) -> Iterator[SkeletonFrame]:
 # Kinect v2 CSV and Kinect v1 text
 
 
-def _number_rows(path: Path, sep: str | None, values: int):
+def _number_rows(path: Path, sep: str | None, counts: tuple[int, ...]):
+    """(line number, values) of each data line; ``counts`` are the accepted numbers of values.
+
+    A first line that is not numbers (a header of column names) is skipped.
+    """
     with open(path, encoding="utf-8") as handle:
         for lineno, line in enumerate(handle, 1):
             text = line.strip()
             if not text:
                 continue
-            fields = [f for f in (text.split(sep) if sep else text.split())]
-            if sep and fields and fields[-1].strip() == "":
+            fields = [f.strip() for f in (text.split(sep) if sep else text.split())]
+            if sep and fields and fields[-1] == "":
                 fields = fields[:-1]          # the trailing comma of the LabanotationSuite files
-            if len(fields) != values:
-                raise NarrobError(f"{path.name}: line {lineno}: {len(fields)} values, expected {values}")
+            if lineno == 1 and fields and not _is_float(fields[0]) and any(c.isalpha() for c in fields[0]):
+                continue                      # a header line
+            if len(fields) not in counts:
+                expected = " or ".join(str(c) for c in counts)
+                raise NarrobError(f"{path.name}: line {lineno}: {len(fields)} values, expected {expected}")
             try:
                 yield lineno, np.array([float(f) for f in fields])
             except ValueError:
                 bad = next(i for i, f in enumerate(fields) if not _is_float(f))
-                raise NarrobError(f"{path.name}: line {lineno}: value {bad + 1} ({fields[bad].strip()!r}) "
+                raise NarrobError(f"{path.name}: line {lineno}: value {bad + 1} ({fields[bad]!r}) "
                                   "is not a number") from None
 
 
@@ -277,22 +284,23 @@ def _state_conf(states: np.ndarray) -> np.ndarray:
     return _STATE_CONFIDENCE[idx]
 
 
-def _kinect2_frames(path: Path) -> Iterator[SkeletonFrame]:
+def _kinect_frames(path: Path, sep: str | None, joints: int, index: np.ndarray, tick_s: float):
+    # Each joint is x, y, z and a tracking state; files with x, y, z only are read as tracked.
     first = None
-    for _lineno, row in _number_rows(path, ",", 1 + 25 * 4):
+    for _lineno, row in _number_rows(path, sep, (1 + joints * 4, 1 + joints * 3)):
         first = row[0] if first is None else first
-        joints = row[1:].reshape(25, 4)
-        yield SkeletonFrame.from_positions((row[0] - first) * 1e-7, joints[KINECT2_INDEX, :3],
-                                           _state_conf(joints[KINECT2_INDEX, 3]))
+        width = 4 if len(row) == 1 + joints * 4 else 3
+        values = row[1:].reshape(joints, width)
+        conf = _state_conf(values[index, 3]) if width == 4 else np.ones(15)
+        yield SkeletonFrame.from_positions((row[0] - first) * tick_s, values[index, :3], conf)
+
+
+def _kinect2_frames(path: Path) -> Iterator[SkeletonFrame]:
+    return _kinect_frames(path, ",", 25, KINECT2_INDEX, 1e-7)      # 100-ns ticks
 
 
 def _kinect1_frames(path: Path) -> Iterator[SkeletonFrame]:
-    first = None
-    for _lineno, row in _number_rows(path, None, 1 + 20 * 4):
-        first = row[0] if first is None else first
-        joints = row[1:].reshape(20, 4)
-        yield SkeletonFrame.from_positions((row[0] - first) / 1000.0, joints[KINECT1_INDEX, :3],
-                                           _state_conf(joints[KINECT1_INDEX, 3]))
+    return _kinect_frames(path, None, 20, KINECT1_INDEX, 1e-3)      # milliseconds
 
 
 def read_kinect2_array(path: str | os.PathLike[str]):

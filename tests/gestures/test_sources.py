@@ -123,7 +123,7 @@ def test_kinect2_csv_maps_25_joints_onto_15(tmp_path):
     assert len(got) == 4 and got[1].t_s == pytest.approx(0.0333333)
     assert got[3].positions_m[J.LEFT_HAND] == pytest.approx(frames[3].positions_m[J.LEFT_HAND])
     path.write_text("1,2,3,\n")
-    with pytest.raises(NarrobError, match=r"k2\.csv: line 1: 3 values, expected 101"):
+    with pytest.raises(NarrobError, match=r"k2\.csv: line 1: 3 values, expected 101 or 76"):
         list(open_source(f"kinect2:{path}"))
 
 
@@ -196,3 +196,21 @@ def test_bad_source_specs():
             list(open_source(spec))
     with pytest.raises(NarrobError, match="no such file"):
         open_source("kinect2:/nonexistent/file.csv")
+
+
+def test_kinect2_header_line_and_positions_only_files(tmp_path):
+    frames = _frames(2)
+    rows = []
+    for i, f in enumerate(frames):
+        values = []
+        for name in KINECT2_JOINTS:
+            idx = {"Head": J.HEAD, "Neck": J.NECK, "ShoulderLeft": J.LEFT_SHOULDER,
+                   "ShoulderRight": J.RIGHT_SHOULDER, "ElbowLeft": J.LEFT_ELBOW, "ElbowRight": J.RIGHT_ELBOW,
+                   "WristLeft": J.LEFT_HAND, "WristRight": J.RIGHT_HAND}.get(name, J.TORSO)
+            values += list(f.positions_m[idx])
+        rows.append([i * 333333] + values)
+    path = tmp_path / "k2.csv"
+    header = "time," + ",".join(f"{j}_{c}" for j in KINECT2_JOINTS for c in "xyz")
+    path.write_text(header + "\n" + "".join(",".join(map(str, r)) + "\n" for r in rows))
+    got = list(open_source(f"kinect2:{path}"))
+    assert len(got) == 2 and got[1].positions_m[J.RIGHT_HAND] == pytest.approx(frames[1].positions_m[J.RIGHT_HAND])
