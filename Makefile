@@ -6,8 +6,9 @@ PY := .venv/bin/python
 setup:
 	@bash scripts/bootstrap
 
+# In a terminal: the chat with NarRob. Without one (a pipe, CI): the robot demo video.
 run: setup
-	@$(PY) -m narrob_agent demo
+	@if [ -t 0 ] && [ -t 1 ]; then $(PY) -m narrob_agent chat; else $(PY) -m narrob_agent demo; fi
 
 test: setup
 	@$(PY) -m pytest -q -p no:cacheprovider $(PYTEST_ARGS)
