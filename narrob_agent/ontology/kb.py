@@ -72,23 +72,35 @@ class KnowledgeBase:
     """
 
     def __init__(self, folder: str | os.PathLike[str], *, lock_timeout_s: float = storage.LOCK_TIMEOUT_S):
-        import owlready2
-
         self.folder = Path(folder)
         self.owl_path = self.folder / storage.OWL_NAME
         self.recordings_dir = self.folder / storage.RECORDINGS
         self.lock_timeout_s = lock_timeout_s
-        self._world = owlready2.World()
-        self._onto = self._world.get_ontology(ONTOLOGY_IRI)
+        self._world = None
+        self._onto = None
+        self.loaded_from_cache = False
         self._prepared: dict[str, object] = {}
         self._info: dict[str, GestureInfo] = {}
         self._pending: dict[str, bytes] = {}   # recording file name -> bytes to write on save
         self._doomed: set[str] = set()         # recording files to delete after the next save
         self._files: set[str] | None = None   # recording file names the ontology uses
         self._dirty = False
+        self._labels: list[LabelInfo] | None = None
+        self._all_infos = False                # True once every gesture's info is in _info
         self._signature = None
         if self.owl_path.exists():
             self._load()
+        else:
+            self._new_world()
+
+    def _new_world(self, cache: Path | None = None) -> None:
+        import owlready2
+
+        if cache is None:
+            self._world = owlready2.World()
+        else:
+            self._world = storage.open_cached_world(cache)
+        self._onto = self._world.get_ontology(ONTOLOGY_IRI)
 
     # ------------------------------------------------------------------ opening and saving
 
@@ -111,15 +123,30 @@ class KnowledgeBase:
             raise NarrobError(f"{self.owl_path}: cannot read ({exc.strerror})") from None
         if not data.strip():
             raise NarrobError(f"{self.owl_path}: the file is empty, not an OWL (RDF/XML) file")
-        try:
-            self._onto.load(fileobj=io.BytesIO(data))
-        except Exception as exc:  # noqa: BLE001 - owlready2's parsers raise many kinds
-            detail = " ".join(str(exc).split())[:200] or type(exc).__name__
-            raise NarrobError(f"{self.owl_path}: not a readable OWL (RDF/XML) file: {detail}") from None
+        # narrob.owl is the source of truth; a snapshot of the parsed quadstore, keyed by the
+        # file's sha256, only spares the RDF/XML parse (seconds at 5,000 gestures).
+        key = hashlib.sha256(data).hexdigest()
+        cache = storage.cache_path(self.folder, key)
+        if cache.is_file():
+            try:
+                self._new_world(cache)
+                self.loaded_from_cache = True
+            except Exception:  # noqa: BLE001 - a damaged snapshot is rebuilt from the file
+                cache.unlink(missing_ok=True)
+                self.loaded_from_cache = False
+        if not self.loaded_from_cache:
+            self._new_world()
+            try:
+                self._onto.load(fileobj=io.BytesIO(data))
+            except Exception as exc:  # noqa: BLE001 - owlready2's parsers raise many kinds
+                detail = " ".join(str(exc).split())[:200] or type(exc).__name__
+                raise NarrobError(f"{self.owl_path}: not a readable OWL (RDF/XML) file: {detail}") from None
         for needed in ("Gesture", "Label", "Lemma", "Recording", "Emotion", "hasLabel", "labelText"):
             if self._onto[needed] is None:
                 raise NarrobError(f"{self.owl_path}: not a NarRob knowledge base "
                                   f"(its ontology {ONTOLOGY_IRI} has no {needed})")
+        if not self.loaded_from_cache:
+            storage.write_cache(self._world, self.folder, key)
 
     @property
     def dirty(self) -> bool:
@@ -137,12 +164,23 @@ class KnowledgeBase:
             # Under the lock no other save is running: temporary files are a killed writer's.
             for tmp in [*self.folder.glob(f".{storage.OWL_NAME}.*.tmp"), *self.recordings_dir.glob(".*.json.*.tmp")]:
                 tmp.unlink(missing_ok=True)
+            # Many new recordings (a bulk import) are flushed with one sync instead of one
+            # fsync each; either way they are on disk before the ontology that names them.
+            bulk = len(self._pending) > 8
             for file_name, data in self._pending.items():
-                storage.write_atomic(_names.recording_path(self.recordings_dir, file_name), data)
+                storage.write_atomic(_names.recording_path(self.recordings_dir, file_name), data,
+                                     fsync=not bulk)
+            if bulk:
+                os.sync()
             if self._pending:
                 storage.fsync_dir(self.recordings_dir)
-            storage.save_ontology(self._onto, self.owl_path)
+            buffer = io.BytesIO()
+            self._onto.save(buffer, format="rdfxml")
+            data = buffer.getvalue()
+            storage.write_atomic(self.owl_path, data)
+            storage.fsync_dir(self.folder)
             self._signature = storage.signature(self.owl_path)
+            storage.write_cache(self._world, self.folder, hashlib.sha256(data).hexdigest())
             for file_name in self._doomed:
                 try:
                     _names.recording_path(self.recordings_dir, file_name).unlink()
@@ -155,12 +193,48 @@ class KnowledgeBase:
     # ------------------------------------------------------------------ queries
 
     def _query(self, name: str, params: Sequence = ()) -> list[list]:
+        return [list(row) for row in self._prepare(name).execute(list(params))]
+
+    def _prepare(self, name: str):
         prepared = self._prepared.get(name)
         if prepared is None:
             _params, body = NAMED[name]
             prepared = self._world.prepare_sparql(PREFIXES + body)
             self._prepared[name] = prepared
-        return [list(row) for row in prepared.execute(list(params))]
+        return prepared
+
+    def _raw(self, name: str, params: Sequence = ()) -> list[tuple]:
+        """Rows of query ``name`` with entities as local names and literals as Python values.
+
+        Skips making owlready2 entity objects, which costs more than the query itself when a
+        result has thousands of rows.
+        """
+        prepared = self._prepare(name)
+        kinds = prepared.column_types
+        to_python = self._world._to_python
+        unabbreviate = self._world._unabbreviate
+        cut = len(ONTOLOGY_IRI) + 1
+        out = []
+        for raw in prepared.execute_raw(list(params)):
+            row, i = [], 0
+            while i < len(kinds):  # column_types has one entry per raw column (datas take two)
+                kind = kinds[i]
+                if kind == "objs":
+                    value = raw[i]
+                    if value is not None:
+                        iri = unabbreviate(value)
+                        value = iri[cut:] if iri.startswith(ONTOLOGY_IRI + "#") else iri
+                    row.append(value)
+                    i += 1
+                elif kind == "datas":
+                    value, datatype = raw[i], raw[i + 1]
+                    row.append(None if value is None else to_python(value, datatype))
+                    i += 2
+                else:
+                    row.append(raw[i])
+                    i += 1
+            out.append(tuple(row))
+        return out
 
     def run_query(self, name: str, **params) -> list[tuple]:
         """Run the named query ``name`` with its parameters bound (never pasted into the text).
@@ -187,7 +261,7 @@ class KnowledgeBase:
             elif not isinstance(value, str):
                 raise NarrobError(f"query {name}: {key} must be text")
             values.append(value)
-        return [tuple(self._plain(v) for v in row) for row in self._query(name, values)]
+        return self._raw(name, values)
 
     def sparql(self, query: str) -> list[tuple]:
         """Run a user's read-only SELECT query (``narrob:`` and the usual prefixes known)."""
@@ -242,26 +316,69 @@ class KnowledgeBase:
             raise NarrobError(f"no story concept named {str(name)[:80]!r}")
         return entity
 
-    def _make_info(self, g) -> GestureInfo:
-        types = tuple(_CLASS_TYPES[c.name] for c in g.is_a if getattr(c, "name", None) in _CLASS_TYPES)
-        labels, lemmas, synsets = [], [], []
-        # A stable sort: labels given in the same millisecond keep the order they were added.
-        for lab in sorted(g.hasLabel, key=lambda x: x.createdAt or datetime.min):
-            if lab.labelText not in labels:
-                labels.append(lab.labelText)
-            lem = lab.hasLemma
-            if lem is not None:
-                if lem.lemmaText not in lemmas:
-                    lemmas.append(lem.lemmaText)
-                if lem.synsetId and lem.synsetId not in synsets:
-                    synsets.append(lem.synsetId)
-        emotions = tuple(e for e in EMOTIONS if self._onto[e] in g.canExpress)
-        rec = g.hasRecording
+    @staticmethod
+    def _assemble(name: str, types, labels, emotions, recording) -> GestureInfo:
+        """A GestureInfo from its parts; ``labels`` as (created, order, text, lemma, synset)."""
+        texts, lemmas, synsets = [], [], []
+        for _created, _order, text, lemma, synset in sorted(labels, key=lambda x: (x[0], x[1])):
+            if text not in texts:
+                texts.append(text)
+            if lemma is not None and lemma not in lemmas:
+                lemmas.append(lemma)
+            if synset and synset not in synsets:
+                synsets.append(synset)
+        file_name, duration, frames = recording if recording else (None, 0.0, 0)
         return GestureInfo(
-            name=g.name, types=types, labels=tuple(labels), lemmas=tuple(lemmas), synsets=tuple(synsets),
-            emotions=emotions, recording=rec.fileName if rec is not None else None,
-            duration_s=float(rec.durationSeconds or 0.0) if rec is not None else 0.0,
-            frame_count=int(rec.frameCount or 0) if rec is not None else 0)
+            name=name, types=tuple(t for t in GESTURE_TYPES if t in types), labels=tuple(texts),
+            lemmas=tuple(lemmas), synsets=tuple(synsets), emotions=tuple(e for e in EMOTIONS if e in emotions),
+            recording=file_name, duration_s=float(duration or 0.0), frame_count=int(frames or 0))
+
+    def _make_info(self, g) -> GestureInfo:
+        types = {_CLASS_TYPES[c.name] for c in g.is_a if getattr(c, "name", None) in _CLASS_TYPES}
+        labels = []
+        for lab in g.hasLabel:
+            lem = lab.hasLemma
+            labels.append((lab.createdAt or datetime.min, lab.storid, lab.labelText,
+                           lem.lemmaText if lem is not None else None, lem.synsetId if lem is not None else None))
+        emotions = {e.name for e in g.canExpress}
+        rec = g.hasRecording
+        recording = (rec.fileName, rec.durationSeconds, rec.frameCount) if rec is not None else None
+        return self._assemble(g.name, types, labels, emotions, recording)
+
+    def _build_all_infos(self) -> None:
+        """Every gesture's info from four queries (far faster than one gesture at a time)."""
+        parts: dict[str, dict] = {}
+
+        def part(name):
+            return parts.setdefault(name, {"types": set(), "labels": [], "emotions": set(), "rec": None})
+
+        names = {g for (g,) in self._raw("gestures")}
+        for g in names:
+            part(g)
+        for g, cls in self._raw("gesture_classes"):
+            if cls in _CLASS_TYPES:
+                part(g)["types"].add(_CLASS_TYPES[cls])
+        for order, (g, text, lemma, synset, _who, created, _label) in enumerate(self._raw("labels")):
+            part(g)["labels"].append((created, order, text, lemma, synset))
+        for g, emotion in self._raw("gesture_emotions"):
+            part(g)["emotions"].add(emotion)
+        for g, file_name, duration, frames in self._raw("gesture_recordings"):
+            part(g)["rec"] = (file_name, duration, frames)
+        self._info = {name: self._assemble(name, p["types"], p["labels"], p["emotions"], p["rec"])
+                      for name, p in parts.items() if name in names}
+        self._all_infos = True
+
+    def _infos(self, names: Iterable[str]) -> list[GestureInfo]:
+        names = list(names)
+        if not self._all_infos and len(names) > 32:
+            self._build_all_infos()
+        out = []
+        for name in names:
+            info = self._info.get(name)
+            if info is None:
+                info = self._info[name] = self._make_info(self._onto[name])
+            out.append(info)
+        return sorted(out, key=lambda i: i.name)
 
     def _info_of(self, g) -> GestureInfo:
         info = self._info.get(g.name)
@@ -269,8 +386,10 @@ class KnowledgeBase:
             info = self._info[g.name] = self._make_info(g)
         return info
 
-    def _changed(self, *names: str) -> None:
+    def _changed(self, *names: str, labels: bool = True) -> None:
         self._dirty = True
+        if labels:
+            self._labels = None
         for name in names:
             self._info.pop(name, None)
 
@@ -280,18 +399,22 @@ class KnowledgeBase:
 
     def gestures(self) -> list[GestureInfo]:
         """Every gesture, by name."""
-        rows = self._query("gestures")
-        return sorted((self._info_of(row[0]) for row in rows), key=lambda i: i.name)
+        return self._infos(row[0] for row in self._raw("gestures"))
 
     def __len__(self) -> int:
-        return len(self._query("gestures"))
+        return len(self._raw("gestures"))
 
     def labels(self) -> list[LabelInfo]:
-        """Every label of every gesture with its lemma and sense (the story annotator's input)."""
-        out = [LabelInfo(gesture=g.name, text=text, lemma=lemma, synset=synset or None,
-                         evaluator=evaluator, created=created)
-               for g, text, lemma, synset, evaluator, created in self._query("labels")]
-        return sorted(out, key=lambda x: (x.gesture, x.created, x.text, x.evaluator))
+        """Every label of every gesture with its lemma and sense (the story annotator's input).
+
+        Kept until a label changes, so the annotator may ask for it per story.
+        """
+        if self._labels is None:
+            out = [LabelInfo(gesture=g, text=text, lemma=lemma, synset=synset or None,
+                             evaluator=evaluator, created=created)
+                   for g, text, lemma, synset, evaluator, created, _l in self._raw("labels")]
+            self._labels = sorted(out, key=lambda x: (x.gesture, x.created, x.text, x.evaluator))
+        return list(self._labels)
 
     def find(self, *, label: str | None = None, lemma: str | None = None, synset: str | None = None,
              type: str | None = None, emotion: str | None = None) -> list[GestureInfo]:
@@ -313,13 +436,13 @@ class KnowledgeBase:
             criteria.append(("gestures_by_emotion", [self._emotion(emotion)]))
         if not criteria:
             return self.gestures()
-        found: dict[str, object] | None = None
+        found: set[str] | None = None
         for query, params in criteria:
-            hits = {row[0].name: row[0] for row in self._query(query, params)}
-            found = hits if found is None else {k: v for k, v in found.items() if k in hits}
+            hits = {row[0] for row in self._raw(query, params)}
+            found = hits if found is None else found & hits
             if not found:
                 return []
-        return sorted((self._info_of(g) for g in found.values()), key=lambda i: i.name)
+        return self._infos(found)
 
     def agreement(self, name: str) -> list[Agreement]:
         """For gesture ``name``: each lemma its evaluators gave, with who agrees and their share."""

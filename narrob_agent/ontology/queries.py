@@ -22,9 +22,11 @@ PREFIXES = (f"PREFIX narrob: <{NS}>\n"
 
 #: name -> (parameter names in ``??1``, ``??2`` order, query body).
 NAMED: dict[str, tuple[tuple[str, ...], str]] = {
+    # Bound values come first in each pattern: owlready2 joins in the order written, and
+    # starting from the indexed literal is 50 times faster than starting from every gesture.
     # The story annotator's input: every label with its lemma and sense.
     "labels": ((), """
-        SELECT ?g ?text ?lemma ?synset ?evaluator ?created WHERE {
+        SELECT ?g ?text ?lemma ?synset ?evaluator ?created ?l WHERE {
           ?g narrob:hasLabel ?l .
           ?l narrob:labelText ?text ; narrob:evaluator ?evaluator ; narrob:createdAt ?created ;
              narrob:hasLemma ?m .
@@ -32,20 +34,25 @@ NAMED: dict[str, tuple[tuple[str, ...], str]] = {
           OPTIONAL { ?m narrob:synsetId ?synset }
         }"""),
     "gestures": ((), "SELECT ?g WHERE { ?g a narrob:Gesture }"),  # every gesture is typed Gesture too
+    "gesture_classes": ((), "SELECT ?g ?c WHERE { ?g a narrob:Gesture . ?g a ?c }"),
+    "gesture_emotions": ((), "SELECT ?g ?e WHERE { ?g narrob:canExpress ?e }"),
+    "gesture_recordings": ((), """
+        SELECT ?g ?f ?d ?n WHERE { ?g narrob:hasRecording ?r .
+                                   ?r narrob:fileName ?f ; narrob:durationSeconds ?d ; narrob:frameCount ?n }"""),
     "gestures_by_label": (("label",), """
-        SELECT DISTINCT ?g WHERE { ?g narrob:hasLabel ?l . ?l narrob:labelText ??1 }"""),
+        SELECT DISTINCT ?g WHERE { ?l narrob:labelText ??1 . ?g narrob:hasLabel ?l }"""),
     "gestures_by_lemma": (("lemma",), """
-        SELECT DISTINCT ?g WHERE { ?g narrob:hasLabel ?l . ?l narrob:hasLemma ?m .
-                                   ?m narrob:lemmaText ??1 }"""),
+        SELECT DISTINCT ?g WHERE { ?m narrob:lemmaText ??1 . ?l narrob:hasLemma ?m .
+                                   ?g narrob:hasLabel ?l }"""),
     "gestures_by_synset": (("synset",), """
-        SELECT DISTINCT ?g WHERE { ?g narrob:hasLabel ?l . ?l narrob:hasLemma ?m .
-                                   ?m narrob:synsetId ??1 }"""),
+        SELECT DISTINCT ?g WHERE { ?m narrob:synsetId ??1 . ?l narrob:hasLemma ?m .
+                                   ?g narrob:hasLabel ?l }"""),
     "gestures_by_type": (("type_class",), "SELECT DISTINCT ?g WHERE { ?g a ??1 }"),
     "gestures_by_emotion": (("emotion",), "SELECT DISTINCT ?g WHERE { ?g narrob:canExpress ??1 }"),
     "lemma_individual": (("lemma", "synset"), """
         SELECT ?m WHERE { ?m narrob:lemmaText ??1 ; narrob:synsetId ??2 }"""),
     "lemma_individual_no_sense": (("lemma",), """
-        SELECT ?m WHERE { ?m a narrob:Lemma ; narrob:lemmaText ??1 .
+        SELECT ?m WHERE { ?m narrob:lemmaText ??1 ; a narrob:Lemma .
                           FILTER NOT EXISTS { ?m narrob:synsetId ?s } }"""),
     "recording_files": ((), "SELECT ?r ?f WHERE { ?r narrob:fileName ?f }"),
     "concepts_of_kind": (("kind_class",), "SELECT ?c WHERE { ?c a ??1 }"),

@@ -98,15 +98,19 @@ def fsync_dir(folder: Path) -> None:
         os.close(fd)
 
 
-def write_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a fsynced temporary file and ``os.replace``."""
+def write_atomic(path: Path, data: bytes, fsync: bool = True) -> None:
+    """Write ``data`` to ``path`` through a temporary file and ``os.replace``.
+
+    With ``fsync=False`` the caller syncs (once for many files) before relying on them.
+    """
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.fchmod(fd, _FILE_MODE)
     try:
         with os.fdopen(fd, "wb") as handle:
             handle.write(data)
             handle.flush()
-            os.fsync(handle.fileno())
+            if fsync:
+                os.fsync(handle.fileno())
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
@@ -114,25 +118,66 @@ def write_atomic(path: Path, data: bytes) -> None:
         raise
 
 
-def save_ontology(onto, path: Path) -> None:
-    """Save ``onto`` as RDF/XML to ``path`` atomically (owlready2 itself writes in place)."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.fchmod(fd, _FILE_MODE)
+CACHE_DIR = ".cache"
+
+
+def cache_path(folder: Path, key: str) -> Path:
+    """The quadstore snapshot of the KB in ``folder`` whose narrob.owl has sha256 ``key``."""
+    return folder / CACHE_DIR / f"quadstore-{key[:32]}.sqlite3"
+
+
+def write_cache(world, folder: Path, key: str) -> None:
+    """Snapshot ``world``'s quadstore for narrob.owl of sha256 ``key``; old snapshots go.
+
+    Best effort: a KB folder that cannot hold the snapshot still works, only slower to load.
+    """
+    import sqlite3
+
+    target = cache_path(folder, key)
     try:
-        with os.fdopen(fd, "wb") as handle:
-            onto.save(handle, format="rdfxml")
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-        fsync_dir(path.parent)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
+        target.parent.mkdir(exist_ok=True)
+        world.graph.commit()
+        fd, tmp = tempfile.mkstemp(prefix=".quadstore.", suffix=".tmp", dir=target.parent)
+        os.close(fd)
+        try:
+            dst = sqlite3.connect(tmp)
+            try:
+                world.graph.db.backup(dst)
+            finally:
+                dst.close()
+            os.replace(tmp, target)
+        finally:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
+        for old in target.parent.glob("quadstore-*.sqlite3"):
+            if old != target:
+                old.unlink(missing_ok=True)
+    except OSError:
+        pass
+
+
+def open_cached_world(cache: Path):
+    """A World whose in-memory quadstore is a copy of the snapshot ``cache``.
+
+    The copy is private to this process (owlready2's quadstore is single-process); the
+    snapshot file itself is only read.
+    """
+    import sqlite3
+
+    import owlready2
+
+    memory = sqlite3.connect(":memory:", check_same_thread=False)
+    source = sqlite3.connect(f"file:{cache}?mode=ro", uri=True)
+    try:
+        source.backup(memory)
+    finally:
+        source.close()
+    # owlready2 treats a connection with an existing, non-empty file name as a quadstore to open.
+    return owlready2.World(filename=str(cache), connection=memory, exclusive=False)
 
 
 def is_empty_dir(folder: Path) -> bool:
-    return folder.is_dir() and not any(p for p in folder.iterdir() if p.name != LOCK_NAME)
+    return folder.is_dir() and not any(p for p in folder.iterdir() if p.name not in (LOCK_NAME, CACHE_DIR))
 
 
 def initialise(folder: Path, source: Path | None = None) -> None:

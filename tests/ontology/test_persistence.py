@@ -187,3 +187,46 @@ def test_rename_and_remove_persist(builtin_kb):
         again.rename("WeepGesture", "ThunderGesture")
     with pytest.raises(NarrobError, match="already has an entity named 'joy'"):
         again.rename("WeepGesture", "joy")
+
+
+def _everything(kb: KnowledgeBase):
+    return (kb.gestures(), kb.labels(), kb.concepts(),
+            sorted(kb.run_query("gestures_by_emotion", emotion="joy")))
+
+
+def test_the_quadstore_snapshot_loads_what_the_owl_file_says(builtin_kb):
+    builtin_kb.add_gesture(make_recording(1), label="jump", type="iconic", emotions=["joy"])
+    builtin_kb.save()
+    snapshots = list((builtin_kb.folder / ".cache").glob("quadstore-*.sqlite3"))
+    assert len(snapshots) == 1  # written by the save, the old one removed
+    cached = KnowledgeBase(builtin_kb.folder)
+    assert cached.loaded_from_cache
+    for snapshot in snapshots:
+        snapshot.unlink()
+    parsed = KnowledgeBase(builtin_kb.folder)
+    assert not parsed.loaded_from_cache
+    assert _everything(cached) == _everything(parsed) == _everything(builtin_kb)
+
+
+def test_an_edited_owl_file_is_parsed_again_not_taken_from_the_snapshot(builtin_kb):
+    assert KnowledgeBase(builtin_kb.folder).loaded_from_cache
+    text = builtin_kb.owl_path.read_text()
+    builtin_kb.owl_path.write_text(text.replace(">thunder<", ">lightning<"))  # as Protégé might
+    again = KnowledgeBase(builtin_kb.folder)
+    assert not again.loaded_from_cache
+    assert again.find(label="lightning") and not again.find(label="thunder")
+
+
+def test_a_damaged_snapshot_falls_back_to_the_owl_file(builtin_kb):
+    for snapshot in (builtin_kb.folder / ".cache").glob("quadstore-*.sqlite3"):
+        snapshot.write_bytes(b"not sqlite")
+    again = KnowledgeBase(builtin_kb.folder)
+    assert not again.loaded_from_cache and len(again.gestures()) == 17
+    assert KnowledgeBase(builtin_kb.folder).loaded_from_cache  # rewritten
+
+
+def test_bulk_and_single_gesture_infos_agree(builtin_kb):
+    singles = [builtin_kb.gesture(g.name) for g in builtin_kb.find(type="emblem")]
+    builtin_kb._info.clear()
+    builtin_kb._build_all_infos()
+    assert [builtin_kb._info[g.name] for g in singles] == singles
