@@ -115,8 +115,14 @@ def read_story(item: StoryInput) -> tuple[str, str | None]:
 _WORKER: dict = {}
 
 
-def _init_worker(labels: list[dict], config) -> None:
+def _init_worker(labels: list[dict], config, single_thread: bool = False) -> None:
     from narrob_agent.narrate.pipeline import Annotator
+
+    if single_thread:
+        # Each worker owns one core: BLAS threads inside several workers only fight each other.
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(1)
 
     _WORKER["annotator"] = Annotator(labels, config)
 
@@ -191,7 +197,7 @@ def annotate_batch(items: list[StoryInput], labels: Iterable, config=None, fmt: 
         return
     _ensure_shared_caches(config)
     ctx = mp.get_context("spawn")  # fork after BLAS/torch threads have started can hang
-    with ctx.Pool(jobs, initializer=_init_worker, initargs=(data, config)) as pool:
+    with ctx.Pool(jobs, initializer=_init_worker, initargs=(data, config, True)) as pool:
         yield from pool.imap(_star, tasks, chunksize=1)
 
 
