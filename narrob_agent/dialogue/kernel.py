@@ -33,7 +33,7 @@ import aiml
 from aiml.PatternMgr import PatternMgr
 
 from narrob_agent.dialogue import actions as A
-from narrob_agent.dialogue.events import ActionRequested, Event, Failure, PredicateSet, RuleMatched
+from narrob_agent.dialogue.events import ActionRequested, Failure, PredicateSet, RuleMatched
 from narrob_agent.dialogue.saiml import GLOBAL, Category
 
 log = logging.getLogger(__name__)
@@ -48,6 +48,13 @@ MAX_SRAI = 10
 #: Internal predicates python-aiml keeps per session (never logged as events).
 _INTERNAL = ("_inputHistory", "_outputHistory", "_inputStack")
 
+#: Contractions python-aiml's ``normal`` substitutions lack (added to them at start-up).
+EXTRA_CONTRACTIONS = {
+    "that's": "that is", "there's": "there is", "here's": "here is", "let's": "let us",
+    "doesn't": "does not", "how's": "how is", "what're": "what are", "who're": "who are",
+    "that'll": "that will", "i'd've": "i would have", "needn't": "need not", "mustn't": "must not",
+}
+
 #: Politeness and address around a request, dropped before matching (while words remain):
 #: "NarRob, could you please tell me a story?" matches TELL ME A STORY. BOT_NAME stands for
 #: the bot's name. Kept here beside the normaliser, like python-aiml's substitutions.
@@ -58,7 +65,6 @@ LEADING_FILLERS: tuple[tuple[str, ...], ...] = tuple(tuple(p.split()) for p in (
 TRAILING_FILLERS: tuple[tuple[str, ...], ...] = tuple(tuple(p.split()) for p in (
     "PLEASE", "BOT_NAME", "FOR ME", "THANKS", "THANK YOU", "NOW"))
 
-_SENTENCE_END = re.compile(r"(?<=[.!?])\s+|[.!?]+$")
 _POSSESSIVE = re.compile(r"(?<=\w)['\u2019]s\b", re.I)
 
 
@@ -185,6 +191,8 @@ class SAimlKernel(aiml.Kernel):
             self._elementProcessors.pop(name, None)
         self._brains: dict[tuple[str, str], StateBrain] = {}
         self._word_cache: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {}
+        for short, long in EXTRA_CONTRACTIONS.items():
+            self._subbers["normal"][short] = long
         self._ctx: TurnContext | None = None
         self.setBotPredicate("name", bot_name)
         self._elementProcessors.update({
@@ -248,6 +256,7 @@ class SAimlKernel(aiml.Kernel):
         return list(cached[0]), list(cached[1])
 
     def _words(self, text: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
+        text = text.replace("\u2019", "'").replace("\u2018", "'")  # typographic apostrophes
         text = self._subbers["normal"].sub(text)
         text = _POSSESSIVE.sub("", text)
         display = []
@@ -436,5 +445,4 @@ def join_list(items: Sequence[str]) -> str:
     return ", ".join(items[:-1]) + " and " + items[-1]
 
 
-__all__ = ["SAimlKernel", "TurnContext", "StateBrain", "clean_text", "split_sentences", "join_list",
-           "Event"]
+__all__ = ["SAimlKernel", "TurnContext", "StateBrain", "clean_text", "split_sentences", "join_list"]
