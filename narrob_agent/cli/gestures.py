@@ -81,14 +81,16 @@ def _write_video(path, frames, fps):
               help="Pepper's exact kinematics, or the paper's equations 1-5 as printed.")
 @click.option("--filter-k", type=int, default=5, show_default=True, help="Line-of-best-fit window (1: off).")
 @click.option("--raw", is_flag=True, help="No smoothing, no spike rejection, no velocity limit (joint limits stay).")
-def map_cmd(source_spec: str, output: str | None, mirror: bool, variant: str, filter_k: int, raw: bool) -> None:
+@click.option("--pepper-offsets", is_flag=True, help="Also undo Pepper's elbow offset and pitched elbow frame.")
+def map_cmd(source_spec: str, output: str | None, mirror: bool, variant: str, filter_k: int, raw: bool,
+            pepper_offsets: bool) -> None:
     """Map a skeleton source to Pepper joint angles: one JSON line per input frame (radians)."""
     from narrob_agent.gestures import GesturePipeline, SkeletonMapper, open_source
     from narrob_agent.gestures.records import RECORD_JOINTS
     from narrob_agent.gestures.skeleton import stack_frames
 
     source = open_source(source_spec, keep_untracked=True)
-    pipe = GesturePipeline(SkeletonMapper(variant), filter_k=1 if raw else filter_k,
+    pipe = GesturePipeline(SkeletonMapper(variant, pepper_offsets=pepper_offsets), filter_k=1 if raw else filter_k,
                            spike_m=None if raw else 0.15, mirror=mirror, velocity_limits=not raw)
     live = source_spec.startswith("nite:")
     lines: list[str] = []
@@ -130,7 +132,8 @@ def map_cmd(source_spec: str, output: str | None, mirror: bool, variant: str, fi
 @click.option("--realtime", is_flag=True, help="Keep the simulation at wall-clock pace.")
 @click.option("--checkpoint-s", type=float, default=2.0, show_default=True,
               help="Rewrite the recording (atomically) every this many seconds of gesture.")
-def mimic(source_spec, mirror, record, video, variant, realtime, checkpoint_s) -> None:
+@click.option("--pepper-offsets", is_flag=True, help="Also undo Pepper's elbow offset and pitched elbow frame.")
+def mimic(source_spec, mirror, record, video, variant, realtime, checkpoint_s, pepper_offsets) -> None:
     """Mode 0: the simulated Pepper follows the user."""
     import numpy as np
 
@@ -140,7 +143,8 @@ def mimic(source_spec, mirror, record, video, variant, realtime, checkpoint_s) -
     hook = _VideoHook(video)
     with _sim() as robot:
         result = run_mimic(source, robot, mirror=mirror, record=record,
-                           pipeline=GesturePipeline(SkeletonMapper(variant), mirror=mirror),
+                           pipeline=GesturePipeline(SkeletonMapper(variant, pepper_offsets=pepper_offsets),
+                                                    mirror=mirror),
                            on_frame=hook if video else None, realtime=realtime, checkpoint_s=checkpoint_s)
         hook.write()
     lat = result.latencies_s * 1e3

@@ -185,7 +185,7 @@ def synthetic_lag(k: int, freq_hz: float = 1.0, fps: float = 30.0) -> tuple[floa
     return lag * 1000 / fps, float(amp)
 
 
-def robot_round_trip(n: int = 2000, seed: int = 0, scale: float = 1.6) -> dict:
+def robot_round_trip(n: int = 2000, seed: int = 0, scale: float = 1.6, pepper_offsets: bool = False) -> dict:
     """Place the skeleton with the simulated robot's own forward kinematics, map back, compare.
 
     The robot's arm has the 15 mm elbow offset and the elbow frame pitched by 0.157 rad
@@ -213,7 +213,7 @@ def robot_round_trip(n: int = 2000, seed: int = 0, scale: float = 1.6) -> dict:
                      (J.LEFT_FOOT, 0.1), (J.RIGHT_FOOT, -0.1)):
         body[:, nite] = body[:, J.TORSO] + [0.0, dy, -0.3]
     cam = np.einsum("ij,nkj->nki", BODY_TO_CAMERA, body * scale) + [0.0, 0.0, 2.3]
-    mapped = SkeletonMapper().map_frames(cam).angles_rad
+    mapped = SkeletonMapper(pepper_offsets=pepper_offsets).map_frames(cam).angles_rad
     lo = np.array([JOINT_LIMITS[j][0] for j in RECORD_JOINTS])
     hi = np.array([JOINT_LIMITS[j][1] for j in RECORD_JOINTS])
     err = np.degrees(np.abs(np.clip(mapped, lo, hi) - truth))

@@ -30,6 +30,11 @@ from narrob_agent.gestures.records import RECORD_JOINTS
 from narrob_agent.gestures.skeleton import MIN_CONFIDENCE, PART_JOINTS, J, SkeletonFrame, part_valid
 
 VARIANTS = ("exact", "paper")
+#: Pepper's arm, beyond straight links (pepper-kinematics.md): the elbow sits 15 mm out from
+#: the upper-arm axis (an angle of atan(0.015 / 0.1812) seen from the shoulder) and the elbow
+#: frame is pitched by -0.157079 rad. Used with ``pepper_offsets=True``.
+_ELBOW_OFFSET_ANGLE = math.atan2(0.015, 0.1812)
+_ELBOW_FRAME_PITCH = 0.157079
 #: Column of each joint in a (n, 12) angle array.
 COL = {name: i for i, name in enumerate(RECORD_JOINTS)}
 
@@ -127,11 +132,15 @@ class SkeletonMapper:
         sideways and shoulder pitch is undefined; the exact variant fades it to 0 over the
         next 0.1 rad (stateless, continuous; elbow yaw compensates).
     straight_elbow_rad : with the elbow bent less than this, elbow yaw is undefined; held.
+    pepper_offsets : also undo Pepper's elbow offset and pitched elbow frame (exact variant),
+        so that the real (and simulated) robot's segments point along the person's; off by
+        default, as the paper and the straight-link round trip leave them out.
     """
 
     def __init__(self, variant: str = "exact", wrist_yaw_rad: float = 0.0, head_pitch: str = "zero",
                  min_confidence: float = MIN_CONFIDENCE, min_orientation_confidence: float = 0.5,
-                 singular_roll_rad: float = 1.40, straight_elbow_rad: float = 0.15):
+                 singular_roll_rad: float = 1.40, straight_elbow_rad: float = 0.15,
+                 pepper_offsets: bool = False):
         self.variant = variant
         self.wrist_yaw_rad = wrist_yaw_rad
         self.head_pitch = head_pitch
@@ -139,12 +148,13 @@ class SkeletonMapper:
         self.min_orientation_confidence = min_orientation_confidence
         self.singular_roll_rad = singular_roll_rad
         self.straight_elbow_rad = straight_elbow_rad
+        self.pepper_offsets = pepper_offsets
         self._previous: np.ndarray | None = None
 
     def get_params(self) -> dict:
         return {k: getattr(self, k) for k in ("variant", "wrist_yaw_rad", "head_pitch", "min_confidence",
                                               "min_orientation_confidence", "singular_roll_rad",
-                                              "straight_elbow_rad")}
+                                              "straight_elbow_rad", "pepper_offsets")}
 
     def _check(self) -> None:
         if self.variant not in VARIANTS:
@@ -222,6 +232,9 @@ class SkeletonMapper:
             # used, so the forearm still points where the person's does.
             fade = np.clip((np.abs(roll) - self.singular_roll_rad) / 0.1, 0.0, 1.0)
             pitch = np.where(np.isfinite(pitch), pitch * (1.0 - fade * fade * (3 - 2 * fade)), pitch)
+            if self.pepper_offsets:
+                # Aim the robot's shoulder->elbow line (15 mm off its roll axis) along u.
+                roll = roll - (_ELBOW_OFFSET_ANGLE if side == "L" else -_ELBOW_OFFSET_ANGLE)
             # Forearm in the upper-arm frame: undo pitch (about Y) then roll (about Z).
             cp, sp, cr, sr = np.cos(pitch), np.sin(pitch), np.cos(roll), np.sin(roll)
             fx1 = cp * f[:, 0] - sp * f[:, 2]
@@ -230,9 +243,15 @@ class SkeletonMapper:
             lx = cr * fx1 + sr * fy1
             ly = -sr * fx1 + cr * fy1
             lz = fz1
-            # The bend is the angle between the measured segments themselves (not the
-            # faded pitch's frame), so elbow roll stays exact where pitch was faded.
-            bend = np.arccos(np.clip(_dot(u, f), -1.0, 1.0))
+            if self.pepper_offsets:
+                # Undo the elbow frame's pitch too; the bend is then measured from its axis.
+                ct, st = math.cos(_ELBOW_FRAME_PITCH), math.sin(_ELBOW_FRAME_PITCH)
+                lx, lz = ct * lx + st * lz, -st * lx + ct * lz
+                bend = np.arccos(np.clip(lx, -1.0, 1.0))
+            else:
+                # The bend is the angle between the measured segments themselves (not the
+                # faded pitch's frame), so elbow roll stays exact where pitch was faded.
+                bend = np.arccos(np.clip(_dot(u, f), -1.0, 1.0))
             if side == "L":
                 elbow_roll, elbow_yaw = -bend, np.arctan2(-lz, -ly)
             else:
@@ -300,11 +319,19 @@ class SkeletonMapper:
                 pitch = math.atan2(-u[2], u[0])
                 fade = min(1.0, max(0.0, (abs(roll) - self.singular_roll_rad) / 0.1))
                 pitch *= 1.0 - fade * fade * (3 - 2 * fade)
+                if self.pepper_offsets:
+                    roll -= _ELBOW_OFFSET_ANGLE if left else -_ELBOW_OFFSET_ANGLE
                 cp, sp, cr, sr = math.cos(pitch), math.sin(pitch), math.cos(roll), math.sin(roll)
                 fx1 = cp * f[0] - sp * f[2]
                 lz = sp * f[0] + cp * f[2]
                 ly = -sr * fx1 + cr * f[1]
-                bend = math.acos(min(1.0, max(-1.0, dot(u, f))))
+                if self.pepper_offsets:
+                    lx = cr * fx1 + sr * f[1]
+                    ct, st = math.cos(_ELBOW_FRAME_PITCH), math.sin(_ELBOW_FRAME_PITCH)
+                    lx, lz = ct * lx + st * lz, -st * lx + ct * lz
+                    bend = math.acos(min(1.0, max(-1.0, lx)))
+                else:
+                    bend = math.acos(min(1.0, max(-1.0, dot(u, f))))
                 yaw = math.atan2(-lz, -ly) if left else math.atan2(lz, ly)
                 if not bend >= self.straight_elbow_rad and prev is not None and math.isfinite(prev[base + 2]):
                     yaw = float(prev[base + 2])

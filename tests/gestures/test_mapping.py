@@ -161,3 +161,26 @@ def test_streaming_path_equals_the_batch_path_on_noisy_turned_poses():
         valid_s = np.concatenate([s.valid for s in stream])
         assert (valid_s == batch.valid).all()
         assert np.allclose(angles_s, batch.angles_rad, atol=1e-9, equal_nan=True)
+
+
+def test_pepper_offsets_make_the_robot_point_where_the_person_does():
+    pytest.importorskip("narrob_agent.robot.kinematics", reason="robot.kinematics is not there yet")
+    from narrob_agent.gestures.evaluate import robot_round_trip
+
+    plain = robot_round_trip(400, seed=5)
+    fitted = robot_round_trip(400, seed=5, pepper_offsets=True)
+    for joint in ("LShoulderRoll", "RShoulderRoll", "LElbowRoll", "RElbowRoll"):
+        assert plain[joint]["median"] > 4.0            # the straight-link arm misses the offsets
+        assert fitted[joint]["median"] < 0.5
+
+
+def test_pepper_offsets_streaming_equals_batch():
+    from narrob_agent.gestures.skeleton import SkeletonFrame
+
+    angles = sample_poses(300, seed=6)
+    pos, quat, oconf = place(angles, "kinect", seed=6)
+    batch = SkeletonMapper(pepper_offsets=True).map_frames(pos, quat, None, oconf).angles_rad
+    m = SkeletonMapper(pepper_offsets=True)
+    stream = np.concatenate([m.map_frame(SkeletonFrame.from_positions(0.0, pos[i], None, quat[i], oconf[i])).angles_rad
+                             for i in range(len(pos))])
+    assert np.allclose(stream, batch, atol=1e-9, equal_nan=True)
