@@ -5,7 +5,8 @@
 - ``jsonl:PATH``  one JSON frame per line (the layout is in ``docs/mapping.md``).
 - ``kinect2:PATH`` Kinect v2 CSV (25 joints, the LabanotationSuite layout).
 - ``kinect1:PATH`` Kinect v1 SDK skeleton text (20 joints).
-- ``demo:NAME``   a built-in synthetic performer (:mod:`narrob_agent.gestures.demo`).
+- ``demo:NAME``   a built-in synthetic performer (:mod:`narrob_agent.gestures.demo`);
+  ``demo:NAME?duration_s=6&seed=2&fps=30&noise_m=0.006&spike_rate=0.01`` sets its options.
 
 Every source converts to metres in the Kinect camera frame and yields
 :class:`~narrob_agent.gestures.skeleton.SkeletonFrame`. Frames without a usable user are
@@ -106,7 +107,9 @@ def open_source(spec: str, keep_untracked: bool = False, **options) -> SkeletonS
     if scheme == "demo":
         from narrob_agent.gestures.demo import performer_frames
 
-        return SkeletonSource(spec, performer_frames(arg, **options), keep_untracked)
+        name, _, query = arg.partition("?")
+        return SkeletonSource(spec, performer_frames(name, **{**_demo_options(spec, query), **options}),
+                              keep_untracked)
     if options:
         raise NarrobError(f"source {spec!r}: options {sorted(options)} only apply to demo: sources")
     if scheme == "nite":
@@ -118,6 +121,24 @@ def open_source(spec: str, keep_untracked: bool = False, **options) -> SkeletonS
         raise NarrobError(f"source {spec!r}: no such file {arg}")
     reader = {"jsonl": _jsonl_frames, "kinect2": _kinect2_frames, "kinect1": _kinect1_frames}[scheme]
     return SkeletonSource(spec, reader(path), keep_untracked)
+
+
+_DEMO_OPTIONS = {"duration_s": float, "fps": float, "seed": int, "noise_m": float, "spike_rate": float}
+
+
+def _demo_options(spec: str, query: str) -> dict:
+    """``demo:wave?duration_s=6&seed=2`` -> {"duration_s": 6.0, "seed": 2}."""
+    out = {}
+    for item in filter(None, query.split("&")):
+        key, sep, value = item.partition("=")
+        if key not in _DEMO_OPTIONS or not sep:
+            raise NarrobError(f"source {spec!r}: option {item!r}; demo options are "
+                              f"{', '.join(k + '=N' for k in _DEMO_OPTIONS)}")
+        try:
+            out[key] = _DEMO_OPTIONS[key](value)
+        except ValueError:
+            raise NarrobError(f"source {spec!r}: {key} must be a number, not {value!r}") from None
+    return out
 
 
 # ---------------------------------------------------------------------------------------

@@ -214,3 +214,12 @@ def test_kinect2_header_line_and_positions_only_files(tmp_path):
     path.write_text(header + "\n" + "".join(",".join(map(str, r)) + "\n" for r in rows))
     got = list(open_source(f"kinect2:{path}"))
     assert len(got) == 2 and got[1].positions_m[J.RIGHT_HAND] == pytest.approx(frames[1].positions_m[J.RIGHT_HAND])
+
+
+def test_demo_options_in_the_spec():
+    assert len(list(open_source("demo:point?duration_s=2&fps=15"))) == 30
+    a = list(open_source("demo:wave?seed=4"))
+    b = list(open_source("demo:wave", seed=4))
+    assert np.array_equal(a[5].positions_m, b[5].positions_m)
+    with pytest.raises(NarrobError, match="demo options"):
+        open_source("demo:wave?colour=red")
