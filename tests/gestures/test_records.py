@@ -121,8 +121,17 @@ def test_killed_recording_leaves_previous_or_complete_file(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "narrob_agent", "mimic", "--source", f"nite:{fifo}",
                              "--record", str(path), "--checkpoint-s", "0.2"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 60
+    fd = None
+    while fd is None:                                   # wait for the reader, never forever
+        try:
+            fd = os.open(fifo, os.O_WRONLY | os.O_NONBLOCK)
+        except OSError:
+            assert proc.poll() is None and time.monotonic() < deadline, "mimic did not open the pipe"
+            time.sleep(0.05)
+    os.set_blocking(fd, True)
     try:
-        with open(fifo, "wb") as pipe:
+        with os.fdopen(fd, "wb") as pipe:
             for i, frame in enumerate(performer_frames("wave", duration_s=30)):
                 pipe.write(nite_frame_to_bytes(frame))
                 pipe.flush()
