@@ -77,7 +77,7 @@ def generated_aiml(n_states: int = 24, per_state: int = 40, n_global: int = 900,
     return "\n".join(out)
 
 
-def build(store=None) -> tuple[DialogueEngine, float]:
+def build(store=None, real_query=None) -> tuple[DialogueEngine, float]:
     t0 = time.perf_counter()
     shipped = compile_dir(default_aiml_dir(), queries=QUERIES)
     extra = compile_text(generated_aiml(), where="generated.aiml", queries=QUERIES)
@@ -87,7 +87,7 @@ def build(store=None) -> tuple[DialogueEngine, float]:
     def query(name, params):
         return rows.get(name, ["a small grey kitten"] if params.get("text") == "milo" else [])
 
-    engine = DialogueEngine(kb, query=query, store=store)
+    engine = DialogueEngine(kb, query=real_query or query, store=store)
     return engine, time.perf_counter() - t0
 
 
@@ -144,35 +144,63 @@ def pct(values: list[float], q: float) -> float:
     return statistics.quantiles(values, n=1000)[int(q * 10) - 1] * 1000
 
 
+REPEATS = 3
+
+
 def main() -> None:
     engine, build_s = build()
     n = engine.kernel.numCategories()
     assert n >= 2000, n
     run_interleaved(engine)  # warm up (first sessions, caches)
-    engine, _ = build()
-    cpu: list[float] = []
-    service = run_interleaved(engine, cpu)
-    engine, _ = build()
-    threaded = run_threads(engine)
-    with tempfile.TemporaryDirectory() as tmp:
-        disk_engine, _ = build(SessionStore(tmp))
-        disk = run_interleaved(disk_engine)
+    from narrob_agent.dialogue.queries import KBQueries
+    from narrob_agent.ontology import open_kb
+    from narrob_agent.wordnet import wordnet
+
+    kb_dir = tempfile.TemporaryDirectory()
+    kb_query = KBQueries(open_kb(Path(kb_dir.name) / "kb"), wordnet)
+    run_interleaved(build(real_query=kb_query)[0])  # WordNet and the KB's queries load on first use
+
+    def service(cpu):
+        return run_interleaved(build()[0], cpu)
+
+    def disk(_cpu):
+        with tempfile.TemporaryDirectory() as tmp:
+            return run_interleaved(build(SessionStore(tmp))[0])
+
+    measures = [("service time, 50 sessions interleaved (memory)", service),
+                ("CPU time of the same turns (thread_time)", None),
+                ("response time, 50 client threads (memory)", lambda _c: run_threads(build()[0])),
+                ("service time, 50 sessions, session logs saved to disk", disk),
+                ("service time, queries answered by the built-in knowledge base + WordNet",
+                 lambda _c: run_interleaved(build(real_query=kb_query)[0]))]
+    # Each measure is repeated; the median run (by p99) is reported, so one burst of other
+    # work on a shared machine does not decide the number.
+    runs: dict[str, list[list[float]]] = {name: [] for name, _ in measures}
+    for _ in range(REPEATS):
+        for name, fn in measures:
+            if fn is None:
+                continue
+            cpu: list[float] = []
+            runs[name].append(fn(cpu))
+            if fn is service:
+                runs["CPU time of the same turns (thread_time)"].append(cpu)
+    kb_dir.cleanup()
     rows = []
-    for name, values in (("service time, 50 sessions interleaved (memory)", service),
-                         ("CPU time of the same turns (thread_time)", cpu),
-                         ("response time, 50 client threads (memory)", threaded),
-                         ("service time, 50 sessions, session logs saved to disk", disk)):
+    for name, _ in measures:
+        values = sorted(runs[name], key=lambda v: pct(v, 99))[len(runs[name]) // 2]
         rows.append([name, len(values), f"{pct(values, 50):.3f}", f"{pct(values, 99):.3f}",
                      f"{max(values) * 1000:.2f}"])
         print(rows[-1])
     body = (f"{n} categories ({len(engine.kernel.states())} states; the shipped kb/aiml plus generated "
             f"categories of the same shapes), compiled and loaded in {build_s:.2f} s; "
             f"{SESSIONS} sessions, {TURNS_PER_SESSION} turns each, a mix of the scripted dialogues' "
-            "turns. Robot actions are excluded (the engine only returns them); queries answer from memory.\n\n"
+            "turns. Robot actions are excluded (the engine only returns them); queries answer from memory "
+            f"except in the last row. Each row is the median of {REPEATS} runs (by p99).\n\n"
             + table(["measure", "turns", "p50 (ms)", "p99 (ms)", "max (ms)"], rows)
             + "\n\nTarget: p99 under 5 ms. The threaded response time includes waiting for the kernel "
-              "lock, which serialises turns (one shared kernel); the disk rows include writing each "
-              "session's JSON log atomically (temp file, fsync, rename) after every turn.")
+              "lock, which serialises turns (one shared kernel): with 50 clients at once a turn may "
+              "wait for many others. The disk row includes appending each session's new events to "
+              "its JSONL log after every turn.")
     load = os.getloadavg()[0]
     body += (f"\n\nLoad average while measuring: {load:.1f} on {os.cpu_count()} cores (other work on the "
              "machine preempts some turns; the CPU-time row is what a turn itself costs).")
