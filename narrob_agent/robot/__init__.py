@@ -1,0 +1,53 @@
+"""The robot: one small interface (:class:`Robot`) and its MuJoCo implementation (:class:`SimPepper`).
+
+- :mod:`~narrob_agent.robot.joints`: joint names, limits, velocity limits, groups, clamping.
+- :mod:`~narrob_agent.robot.base`: the :class:`Robot` interface everything else drives.
+- :mod:`~narrob_agent.robot.sim`: :class:`SimPepper`, Pepper in MuJoCo (``pepper.xml``).
+- :mod:`~narrob_agent.robot.kinematics`: :func:`forward_kinematics` from the same model.
+- :mod:`~narrob_agent.robot.video`: :func:`write_video` (MP4, GIF) and :func:`record`.
+- :mod:`~narrob_agent.robot.demo`: the built-in motion of ``narrob demo``.
+
+Importing this package is cheap: the names that need MuJoCo (``SimPepper``,
+``forward_kinematics`` ...) import it on first use.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+from narrob_agent.robot.base import Robot
+from narrob_agent.robot.joints import (
+    GROUPS,
+    JOINT_LIMITS,
+    JOINT_NAMES,
+    REST_POSE,
+    VELOCITY_LIMITS,
+    clamp,
+    resolve,
+)
+
+_LAZY = {
+    "SimPepper": "narrob_agent.robot.sim",
+    "forward_kinematics": "narrob_agent.robot.kinematics",
+    "forward_kinematics_batch": "narrob_agent.robot.kinematics",
+    "write_video": "narrob_agent.robot.video",
+    "record": "narrob_agent.robot.video",
+}
+
+__all__ = [
+    "GROUPS", "JOINT_LIMITS", "JOINT_NAMES", "REST_POSE", "VELOCITY_LIMITS", "Robot",
+    "clamp", "resolve", *_LAZY,
+]
+
+
+def __getattr__(name: str):
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))

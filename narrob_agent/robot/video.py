@@ -1,0 +1,119 @@
+"""Frames to MP4 or GIF, and recording a robot's motion as frames.
+
+``write_video`` picks the format by the file's suffix: ``.mp4`` is H.264 (libx264,
+yuv420p, through imageio-ffmpeg's bundled ffmpeg; frames of odd size are padded by one
+pixel), ``.gif`` a looping GIF (Pillow). It writes atomically: frames go to a temporary
+file in the same folder, which keeps the real suffix so imageio picks the format, and
+``os.replace`` puts it in place only when the video is complete.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Callable, Iterable, Iterator
+from pathlib import Path
+
+import numpy as np
+
+from narrob_agent.errors import NarrobError
+from narrob_agent.robot.base import Robot
+
+SUFFIXES: tuple[str, ...] = (".mp4", ".gif")
+
+
+def write_video(path: str | os.PathLike[str], frames: Iterable[np.ndarray], fps: float) -> int:
+    """Write ``frames`` (each H x W x 3 uint8, all the same size) to ``path``; return their count.
+
+    Raises:
+        NarrobError: an unknown suffix, a bad frame rate, no frames, or a frame of the wrong
+            type or size. ``path`` is then left as it was.
+    """
+    import imageio.v2 as imageio
+
+    target = Path(path)
+    suffix = target.suffix.lower()
+    if suffix not in SUFFIXES:
+        raise NarrobError(f"{target}: unknown video type {target.suffix!r}; use {' or '.join(SUFFIXES)}")
+    if not (isinstance(fps, (int, float)) and 0 < fps <= 240):
+        raise NarrobError(f"{target}: frame rate {fps!r} must be in (0, 240] frames per second")
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=suffix, dir=target.parent)
+    os.close(fd)
+    count, shape = 0, None
+    try:
+        if suffix == ".mp4":
+            writer = imageio.get_writer(tmp, format="FFMPEG", fps=fps, codec="libx264",
+                                        pixelformat="yuv420p", macro_block_size=1,
+                                        ffmpeg_log_level="error")
+        else:
+            writer = imageio.get_writer(tmp, format="GIF", duration=1000.0 / fps, loop=0)
+        try:
+            for frame in frames:
+                shape = _check_frame(target, count, frame, shape)
+                writer.append_data(_even(frame) if suffix == ".mp4" else frame)
+                count += 1
+        finally:  # not ``with writer``: imageio closes a writer on a clean exit only
+            writer.close()
+        if count == 0:
+            raise NarrobError(f"{target}: no frames to write")
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes it private; a video is for sharing
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+    return count
+
+
+def record(robot: Robot, seconds: float, fps: float = 30.0,
+           on_frame: Callable[[Robot, float], None] | None = None, *,
+           width: int | None = None, height: int | None = None,
+           camera: str | None = None) -> Iterator[np.ndarray]:
+    """Frames of ``robot`` over ``seconds`` of robot time, ``fps`` per second (lazily).
+
+    Before each frame, ``on_frame(robot, t)`` (if given) may set targets, LEDs or the base
+    velocity for time ``t`` (seconds since the start of the recording). Then the frame is
+    rendered and the robot stepped by ``1 / fps``, as fast as possible. Pass the result to
+    :func:`write_video`: frames are made as the writer takes them, never all held at once.
+    """
+    if not (seconds > 0 and fps > 0):
+        raise NarrobError(f"record: {seconds!r} s at {fps!r} frames/s is not a recording")
+    size = {k: v for k, v in (("width", width), ("height", height)) if v is not None}
+    count = max(1, round(seconds * fps))
+    for index in range(count):
+        if on_frame is not None:
+            on_frame(robot, index / fps)
+        yield robot.render(camera=camera, **size)
+        robot.step(1.0 / fps)
+
+
+def _umask() -> int:
+    """The process's umask, read without changing it (os.umask would, for all threads)."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    return 0o022
+
+
+def _check_frame(target: Path, index: int, frame, shape):
+    if not (isinstance(frame, np.ndarray) and frame.dtype == np.uint8 and frame.ndim == 3
+            and frame.shape[2] == 3):
+        described = getattr(frame, "shape", type(frame).__name__), getattr(frame, "dtype", "")
+        raise NarrobError(f"{target}: frame {index} is {described}, not an H x W x 3 uint8 image")
+    if shape is not None and frame.shape != shape:
+        raise NarrobError(f"{target}: frame {index} is {frame.shape[1]}x{frame.shape[0]}, "
+                          f"the first was {shape[1]}x{shape[0]}")
+    return frame.shape
+
+
+def _even(frame: np.ndarray) -> np.ndarray:
+    """The frame padded by repeating its last row or column to even sides (yuv420p needs them)."""
+    h, w = frame.shape[:2]
+    if h % 2 == 0 and w % 2 == 0:
+        return frame
+    return np.pad(frame, ((0, h % 2), (0, w % 2), (0, 0)), mode="edge")
