@@ -34,9 +34,12 @@ from narrob_agent.ontology import KnowledgeBase
 t1 = time.perf_counter()
 kb = KnowledgeBase(sys.argv[1])
 t2 = time.perf_counter()
-labels = kb.labels()
+import owlready2.sparql  # owlready2 builds its SPARQL parser on first use
 t3 = time.perf_counter()
-print(json.dumps({"import_s": t1 - t0, "load_s": t2 - t1, "first_labels_s": t3 - t2, "labels": len(labels)}))
+labels = kb.labels()
+t4 = time.perf_counter()
+print(json.dumps({"import_s": t1 - t0, "load_s": t2 - t1, "sparql_import_s": t3 - t2,
+                  "first_labels_s": t4 - t3, "labels": len(labels)}))
 """
 
 
@@ -93,6 +96,14 @@ def main() -> None:
         kb, add_s, save_s = _build(folder, args.gestures, rng)
         owl_mb = (folder / "narrob.owl").stat().st_size / 1e6
         print(f"built {args.gestures} gestures in {add_s:.1f} s, saved in {save_s:.2f} s ({owl_mb:.1f} MB)")
+        import shutil
+
+        parsed = []
+        for _ in range(2):  # no snapshot: the first open after narrob.owl was edited elsewhere
+            shutil.rmtree(folder / ".cache", ignore_errors=True)
+            out = subprocess.run([sys.executable, "-c", _COLD, str(folder)], capture_output=True, text=True,
+                                 cwd=REPO, check=True)
+            parsed.append(json.loads(out.stdout))
         colds = []
         for _ in range(3):
             out = subprocess.run([sys.executable, "-c", _COLD, str(folder)], capture_output=True, text=True,
@@ -106,7 +117,8 @@ def main() -> None:
             warm.append(time.perf_counter() - t0)
         kb = kb2
         lemmas = [rng.choice(_WORDS) for _ in range(50)]
-        labels = [f"{rng.choice(_WORDS)} {rng.randrange(args.gestures)}" for _ in range(50)]
+        picks = [rng.randrange(args.gestures) for _ in range(50)]
+        labels = [f"{_WORDS[i % len(_WORDS)]} {i}" for i in picks]  # labels that exist
         names = [f"G{rng.randrange(args.gestures)}Gesture" for _ in range(50)]
         synsets = sorted({s for g in kb.find(lemma="cry")[:1] for s in g.synsets}) or ["shout.v.02"]
         rows = []
@@ -116,7 +128,10 @@ def main() -> None:
             rows.append([what, who, f"{med:.2f}", f"{p95:.2f}"])
             print(f"{what}: median {med:.2f} ms, p95 {p95:.2f} ms")
 
-        row("labels() - every label with lemma (5k gestures)", "annotator", lambda _p: kb.labels(), range(5))
+        first_labels = min(c["first_labels_s"] for c in colds) * 1000
+        rows.append(["labels(): every label with lemma and sense, first call after load", "annotator",
+                     f"{first_labels:.0f}", "-"])
+        row("labels(), again (kept until a label changes)", "annotator", lambda _p: kb.labels(), range(5))
         row("find(label=...) exact label, first call", "annotator", lambda p: kb.find(label=p), labels)
         row("find(lemma=...) ~170 hits, first call", "annotator", lambda p: kb.find(lemma=p), lemmas[:10])
         row("find(lemma=...) ~170 hits, repeated", "annotator", lambda p: kb.find(lemma=p), lemmas)
@@ -135,13 +150,22 @@ def main() -> None:
             table(["step", "time"], [
                 ["build through the API (add_gesture + add_label)", f"{add_s:.1f} s"],
                 ["save (recordings + atomic RDF/XML)", f"{save_s:.2f} s"],
-                ["load narrob.owl into a fresh World, new process (best of 3)", f"{load_s:.2f} s"],
+                ["load, new process, parsing narrob.owl (no snapshot yet; best of 2)",
+                 f"{min(c['load_s'] for c in parsed):.2f} s"],
+                ["load, new process, from the quadstore snapshot (best of 3)", f"{load_s:.2f} s"],
                 ["python import of narrob_agent.ontology (owlready2), new process", f"{min(c['import_s'] for c in colds):.2f} s"],
                 ["load again in the same process (best of 3)", f"{min(warm):.2f} s"],
+                ["first SPARQL use in a process (owlready2 builds its SPARQL parser)",
+                 f"{min(c['sparql_import_s'] for c in colds):.2f} s"],
             ]),
             "",
-            "Query latency in milliseconds (first calls include building the GestureInfo values, "
-            "which are then cached until the gesture changes):",
+            "narrob.owl stays the source of truth: the snapshot (`<kb>/.cache/quadstore-<sha256>.sqlite3`, "
+            "a copy of owlready2's SQLite quadstore written at each save) is used only when its key is "
+            "the sha256 of the narrob.owl being opened; otherwise the RDF/XML is parsed and a new "
+            "snapshot written.",
+            "",
+            "Query latency in milliseconds (a first `find` with many hits builds every gesture's "
+            "GestureInfo in four queries; the values are kept until that gesture changes):",
             "",
             table(["query", "for", "median ms", "p95 ms"], rows),
         ]

@@ -213,7 +213,11 @@ class KnowledgeBase:
         kinds = prepared.column_types
         to_python = self._world._to_python
         unabbreviate = self._world._unabbreviate
-        cut = len(ONTOLOGY_IRI) + 1
+        string_type = self._world._abbreviate("http://www.w3.org/2001/XMLSchema#string")
+        date_type = self._world._abbreviate("http://www.w3.org/2001/XMLSchema#dateTime")
+        prefix = ONTOLOGY_IRI + "#"
+        cut = len(prefix)
+        names: dict[int, str] = {}  # store id -> name, for the many rows that share one
         out = []
         for raw in prepared.execute_raw(list(params)):
             row, i = [], 0
@@ -222,13 +226,21 @@ class KnowledgeBase:
                 if kind == "objs":
                     value = raw[i]
                     if value is not None:
-                        iri = unabbreviate(value)
-                        value = iri[cut:] if iri.startswith(ONTOLOGY_IRI + "#") else iri
+                        name = names.get(value)
+                        if name is None:
+                            iri = unabbreviate(value)
+                            name = names[value] = iri[cut:] if iri.startswith(prefix) else iri
+                        value = name
                     row.append(value)
                     i += 1
                 elif kind == "datas":
                     value, datatype = raw[i], raw[i + 1]
-                    row.append(None if value is None else to_python(value, datatype))
+                    if value is None or datatype == string_type:
+                        row.append(value)
+                    elif datatype == date_type:
+                        row.append(datetime.fromisoformat(value))
+                    else:
+                        row.append(to_python(value, datatype))
                     i += 2
                 else:
                     row.append(raw[i])
@@ -436,13 +448,14 @@ class KnowledgeBase:
             criteria.append(("gestures_by_emotion", [self._emotion(emotion)]))
         if not criteria:
             return self.gestures()
-        found: set[str] | None = None
-        for query, params in criteria:
-            hits = {row[0] for row in self._raw(query, params)}
+        found: set[int] | None = None
+        for query, params in criteria:  # intersected as store ids; only the hits get names
+            hits = {row[0] for row in self._prepare(query).execute_raw(list(params))}
             found = hits if found is None else found & hits
             if not found:
                 return []
-        return self._infos(found)
+        cut = len(ONTOLOGY_IRI) + 1
+        return self._infos(self._world._unabbreviate(storid)[cut:] for storid in found)
 
     def agreement(self, name: str) -> list[Agreement]:
         """For gesture ``name``: each lemma its evaluators gave, with who agrees and their share."""

@@ -133,6 +133,8 @@ def write_cache(world, folder: Path, key: str) -> None:
     """
     import sqlite3
 
+    if folder.resolve() == builtin_owl_dir().resolve():
+        return  # the shipped folder gets no files beside the ones in git
     target = cache_path(folder, key)
     try:
         target.parent.mkdir(exist_ok=True)
