@@ -11,8 +11,10 @@ import os
 from pathlib import Path
 from types import MappingProxyType
 
-# Offscreen rendering needs its GL backend chosen before mujoco is first imported.
-os.environ.setdefault("MUJOCO_GL", "egl")
+# Offscreen rendering needs its GL backend chosen before mujoco is first imported; an
+# empty value counts as unset (mujoco would fall back to GLFW, which needs a display).
+if not os.environ.get("MUJOCO_GL"):
+    os.environ["MUJOCO_GL"] = "egl"
 
 import mujoco  # noqa: E402
 
