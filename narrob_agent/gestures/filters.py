@@ -98,6 +98,42 @@ class LineOfBestFit:
         self.clean(t_s, values)
         return _line_at(np.array(self._t), self._y, t_s)
 
+    def clean_batch(self, times_s: np.ndarray, values: np.ndarray) -> np.ndarray:
+        """Batch :meth:`clean` over a sequence (n,) x (n, m), from a reset state.
+
+        Vectorised check first: if no sample strays from the line through the raw samples
+        before it, streaming would have replaced nothing, and the raw values are the answer.
+        Otherwise the samples are cleaned one by one, exactly as streaming does.
+        """
+        times = np.asarray(times_s, dtype=float)
+        vals = np.asarray(values, dtype=float).reshape(len(times), -1)
+        self.reset()
+        if self.spike_threshold is None or len(times) < 3 or not self._any_jump(times, vals):
+            return vals.copy()
+        out = np.stack([self.clean(t, v) for t, v in zip(times, vals)])
+        return out
+
+    def _any_jump(self, times: np.ndarray, vals: np.ndarray) -> bool:
+        n, k = len(times), self.k
+        t = times - times[0]
+        c = lambda a: np.concatenate([np.zeros((1,) + a.shape[1:]), np.cumsum(a, 0)])  # noqa: E731
+        st, stt, sy, sty = c(t), c(t * t), c(vals), c(t[:, None] * vals)
+        hi = np.arange(2, n)                          # sample i is checked against samples [i-k, i)
+        lo = np.maximum(hi - k, 0)
+        cnt = (hi - lo).astype(float)
+        St, Stt = st[hi] - st[lo], stt[hi] - stt[lo]
+        Sy, Sty = sy[hi] - sy[lo], sty[hi] - sty[lo]
+        tm = St / cnt
+        var = Stt - cnt * tm * tm
+        ym = Sy / cnt[:, None]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            slope = np.where(var[:, None] > 1e-12, (Sty - St[:, None] * ym) / var[:, None], 0.0)
+        dev = np.abs(vals[2:] - (ym + slope * (t[2:] - tm)[:, None]))
+        if self.group_size > 1:
+            dev = np.linalg.norm(dev.reshape(len(dev), -1, self.group_size), axis=-1)
+        # A margin keeps rounding differences between the two paths from mattering.
+        return bool((dev > self.spike_threshold * 0.999).any())
+
     def smooth(self, times_s: np.ndarray, values: np.ndarray) -> np.ndarray:
         """Batch path over a whole sequence (n,) x (n, m); same result as streaming from a reset state."""
         times = np.asarray(times_s, dtype=float)
@@ -170,6 +206,32 @@ class Limiter:
         return cmd.copy()
 
     def run(self, times_s: np.ndarray, targets: np.ndarray) -> np.ndarray:
-        """Batch path: :meth:`step` over a sequence (n,) x (n, m)."""
-        return np.stack([self.step(t, row) for t, row in zip(times_s, targets)]) if len(times_s) \
-            else np.zeros((0, len(self.names)))
+        """Batch path: :meth:`step` over a sequence (n,) x (n, m), continuing from the current state.
+
+        Vectorised up to the first frame whose speed needs limiting, then frame by frame.
+        """
+        times = np.asarray(times_s, dtype=float)
+        want = np.asarray(targets, dtype=float).reshape(len(times), len(self.names))
+        n = len(times)
+        if n == 0:
+            return np.zeros((0, len(self.names)))
+        hold = self.rest if self._last is None else self._last
+        finite = np.isfinite(want)
+        idx = np.maximum.accumulate(np.where(finite, np.arange(n)[:, None], -1), axis=0)
+        filled = np.where(idx >= 0, want[np.maximum(idx, 0), np.arange(want.shape[1])], hold)
+        cmd = np.clip(filled, self.lower, self.upper)
+        if self._last is None:
+            prev = np.vstack([cmd[:1], cmd[:-1]])
+            first_dt = 0.0
+        else:
+            prev = np.vstack([self._last[None], cmd[:-1]])
+            first_dt = 1.0 / 30.0 if self._t is None else max(times[0] - self._t, 0.0)
+        dt = np.concatenate([[first_dt], np.maximum(np.diff(times), 0.0)])
+        too_fast = (np.abs(cmd - prev) > self.max_speed * dt[:, None]).any(-1)
+        if self._last is None:
+            too_fast[0] = False
+        stop = int(np.argmax(too_fast)) if too_fast.any() else n
+        if stop:
+            self._last, self._t = cmd[stop - 1].copy(), float(times[stop - 1])
+        rest = [self.step(t, row) for t, row in zip(times[stop:], want[stop:])]
+        return np.vstack([cmd[:stop]] + ([np.stack(rest)] if rest else []))

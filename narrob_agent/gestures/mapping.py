@@ -49,10 +49,17 @@ def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.einsum("...i,...i->...", a, b)
 
 
-def _hold(values: np.ndarray, hold: np.ndarray, previous: float | None) -> np.ndarray:
-    """Forward-fill ``values`` where ``hold`` is set (from ``previous`` before the first good one)."""
+def _hold(values: np.ndarray, hold: np.ndarray, previous: float | None,
+          usable: np.ndarray | None = None) -> np.ndarray:
+    """Forward-fill ``values`` where ``hold`` is set (from ``previous`` before the first good one).
+
+    As in streaming, with no ``previous`` the first ``usable`` value is kept and held from.
+    """
     if not hold.any():
         return values
+    if (previous is None or not math.isfinite(previous)) and usable is not None and usable.any():
+        hold = hold.copy()
+        hold[int(np.argmax(usable))] = False
     n = len(values)
     idx = np.where(~hold, np.arange(n), -1)
     idx = np.maximum.accumulate(idx)
@@ -259,7 +266,8 @@ class SkeletonMapper:
             straight = ~(bend >= self.straight_elbow_rad)
             prev = None if previous is None else previous[base + 2]
             # Hold from the last frame where this arm was tracked and bent.
-            elbow_yaw = _hold(elbow_yaw, straight | ~np.isfinite(elbow_yaw) | ~valid[:, base // 5], prev)
+            usable = np.isfinite(elbow_yaw) & valid[:, base // 5]
+            elbow_yaw = _hold(elbow_yaw, straight | ~usable, prev, usable)
             out[:, base + 0] = pitch
             out[:, base + 1] = roll
             out[:, base + 2] = elbow_yaw

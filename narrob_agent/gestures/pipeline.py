@@ -104,16 +104,19 @@ class GesturePipeline:
             times_s, positions_m, quaternions, position_confidence, orientation_confidence = stack_frames(frames)
         self.reset()
         positions_m = np.array(positions_m, dtype=float)
+        times_s = np.asarray(times_s, dtype=float)
         if self.despiker.spike_threshold is not None and len(positions_m):
             usable = part_valid(positions_m, position_confidence).all(-1)
-            for i in np.flatnonzero(usable):
-                positions_m[i] = self._despike(float(times_s[i]), positions_m[i], True)
+            positions_m[usable] = self.despiker.clean_batch(
+                times_s[usable], positions_m[usable].reshape(-1, 45)).reshape(-1, 15, 3)
         mapped = self.mapper.map_frames(positions_m, quaternions, position_confidence, orientation_confidence)
-        held = np.empty_like(mapped.angles_rad)
-        for i in range(len(held)):
-            held[i] = self._hold(mapped.angles_rad[i], mapped.valid[i])
+        held = mapped.angles_rad.copy()
+        for part, cols in enumerate(_PART_COLS):
+            # Forward-fill each untracked part from its last tracked frame (the rest pose first).
+            ok = mapped.valid[:, part]
+            idx = np.maximum.accumulate(np.where(ok, np.arange(len(ok)), -1))
+            held[:, cols] = np.where((idx >= 0)[:, None], mapped.angles_rad[np.maximum(idx, 0), cols], _REST[cols])
         anyone = mapped.valid.any(-1)
-        times_s = np.asarray(times_s, dtype=float)
         smooth = np.full_like(held, np.nan)            # nobody there: the limiter holds
         smooth[anyone] = self.smoother.smooth(times_s[anyone], held[anyone])
         if self.mirror:

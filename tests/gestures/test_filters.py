@@ -78,8 +78,9 @@ def test_pipeline_never_sends_nan_or_out_of_limits_and_holds_through_dropouts():
     assert (speed <= limit + 1e-6).all()
 
 
-def test_pipeline_streaming_equals_batch():
-    frames = list(open_source("demo:come-here", seed=5))
+@pytest.mark.parametrize("name", ["wave", "come-here", "arms-up", "t-pose", "point", "rest"])
+def test_pipeline_streaming_equals_batch(name):
+    frames = list(open_source(f"demo:{name}", seed=5))
     batch = GesturePipeline().run(frames).angles_rad
     pipe = GesturePipeline()
     stream = np.stack([pipe.step(f)[0] for f in frames])
@@ -93,3 +94,30 @@ def test_filter_halves_jitter_on_real_recordings(shared_dir):
     raw = GesturePipeline(filter_k=1, spike_m=None, velocity_limits=False).run(frames).angles_rad
     smooth = GesturePipeline(filter_k=5, velocity_limits=False).run(frames).angles_rad
     assert jitter_deg(smooth) < 0.7 * jitter_deg(raw)
+
+
+def test_limiter_batch_equals_streaming_with_nan_and_fast_moves():
+    rng = np.random.default_rng(0)
+    targets = rng.normal(0.0, 1.0, (400, 12))
+    targets[rng.random((400, 12)) < 0.05] = np.nan
+    times = np.cumsum(rng.uniform(0.0, 0.05, 400))
+    for initial in (None, np.zeros(12)):
+        batch = Limiter(RECORD_JOINTS, initial).run(times, targets)
+        one = Limiter(RECORD_JOINTS, initial)
+        stream = np.stack([one.step(t, row) for t, row in zip(times, targets)])
+        assert np.array_equal(batch, stream)
+
+
+def test_clean_batch_equals_streaming():
+    rng = np.random.default_rng(1)
+    t = np.arange(200) / 30.0
+    y = np.cumsum(rng.normal(0, 0.01, (200, 6)), 0)
+    quiet = LineOfBestFit(5, 0.15, group_size=3)
+    assert np.array_equal(quiet.clean_batch(t, y), y)          # nothing to reject: the raw values
+    y[50, 0:3] += 0.4                                          # one joint jumps for a frame
+    f = LineOfBestFit(5, 0.15, group_size=3)
+    batch = f.clean_batch(t, y)
+    f.reset()
+    stream = np.stack([f.clean(ti, yi) for ti, yi in zip(t, y)])
+    assert np.array_equal(batch, stream) and f.spikes_ == 3
+    assert batch[50, 0] == pytest.approx(y[49, 0])
