@@ -51,3 +51,16 @@ def test_wordnet_is_the_real_database():
     assert "cry" in weep.lemma_names()
     assert wn.synset("dog.n.01").path_similarity(wn.synset("cat.n.01")) == pytest.approx(0.2)
     assert len(wn.lexnames()) == 45 if hasattr(wn, "lexnames") else True
+
+
+def test_atomic_write_gives_new_files_the_usual_permissions(tmp_path):
+    import os
+
+    target = tmp_path / "out.txt"
+    atomic_write_text(target, "x")
+    umask = os.umask(0)
+    os.umask(umask)
+    assert target.stat().st_mode & 0o777 == 0o666 & ~umask
+    target.chmod(0o640)
+    atomic_write_text(target, "y")  # an existing file keeps its mode
+    assert target.stat().st_mode & 0o777 == 0o640

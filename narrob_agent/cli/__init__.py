@@ -38,7 +38,8 @@ class _Group(click.Group):
 def main() -> None:
     """NarRob, a storytelling robot: gestures, knowledge base, annotation, dialogue."""
     # Offscreen rendering needs a GL backend chosen before mujoco is imported.
-    os.environ.setdefault("MUJOCO_GL", "egl")
+    if not os.environ.get("MUJOCO_GL"):
+        os.environ["MUJOCO_GL"] = "egl"
 
 
 def _register() -> None:
