@@ -25,7 +25,7 @@ from _report import table, write_section  # noqa: E402
 
 from narrob_agent.dialogue.engine import DialogueEngine, default_aiml_dir  # noqa: E402
 from narrob_agent.dialogue.events import SessionStore  # noqa: E402
-from narrob_agent.dialogue.queries import QUERIES  # noqa: E402
+from narrob_agent.dialogue.queries import query_names  # noqa: E402
 from narrob_agent.dialogue.saiml import CompiledKB, compile_dir, compile_text  # noqa: E402
 
 SESSIONS = 50
@@ -79,8 +79,8 @@ def generated_aiml(n_states: int = 24, per_state: int = 40, n_global: int = 900,
 
 def build(store=None, real_query=None) -> tuple[DialogueEngine, float]:
     t0 = time.perf_counter()
-    shipped = compile_dir(default_aiml_dir(), queries=QUERIES)
-    extra = compile_text(generated_aiml(), where="generated.aiml", queries=QUERIES)
+    shipped = compile_dir(default_aiml_dir(), queries=query_names())
+    extra = compile_text(generated_aiml(), where="generated.aiml", queries=query_names())
     kb = CompiledKB(shipped.categories + extra.categories, shipped.states | extra.states, shipped.files)
     rows = {"stories": ["The Kitten Who Got Lost", "Mira and the Magic Shoe"], "gestures": ["wave", "come here"]}
 

@@ -211,8 +211,18 @@ class Agent:
         self._play(recording)
         return [], ("playback done", None)
 
+    def _recording_of(self, gesture: str):
+        """The recording of a gesture given by name, or else by label."""
+        try:
+            return self.kb.load_recording(gesture)
+        except NarrobError:
+            found = self.kb.find(label=gesture)
+            if not found:
+                raise
+            return self.kb.load_recording(found[0].name)
+
     def _do_PerformGesture(self, session, action):
-        self._play(self.kb.load_recording(action.gesture))
+        self._play(self._recording_of(action.gesture))
         return [], None
 
     def _do_LabelLastRecording(self, session, action):
@@ -236,7 +246,7 @@ class Agent:
                 self._express(ann.mood.emotion)
                 if ann.gesture is not None:
                     try:
-                        self._play(self.kb.load_recording(ann.gesture.gesture))
+                        self._play(self._recording_of(ann.gesture.gesture))
                     except NarrobError as exc:  # a gesture without a recording: tell the rest
                         log.warning("narration: %s", exc)
                 said.append(ann.text)
@@ -293,13 +303,13 @@ def build_agent(kb_dir=None, *, source: str = "demo:come-here", sessions_dir=Non
 
     from narrob_agent.dialogue.engine import default_aiml_dir
     from narrob_agent.dialogue.events import SessionStore
-    from narrob_agent.dialogue.queries import QUERIES, KBQueries
+    from narrob_agent.dialogue.queries import KBQueries, query_names
     from narrob_agent.dialogue.saiml import compile_dir
     from narrob_agent.ontology import open_kb
     from narrob_agent.wordnet import wordnet
 
     kb = open_kb(kb_dir)
-    compiled = compile_dir(aiml_dir or default_aiml_dir(), queries=QUERIES)
+    compiled = compile_dir(aiml_dir or default_aiml_dir(), queries=query_names())
     store = SessionStore(sessions_dir if sessions_dir is not None else Path(kb.folder) / "sessions")
     engine = DialogueEngine(compiled, query=KBQueries(kb, wordnet), store=store)
     sim = None

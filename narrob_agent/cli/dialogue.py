@@ -19,10 +19,10 @@ def dialogue() -> None:
 def check(folder: Path | None) -> None:
     """Compile every .aiml file in FOLDER (default kb/aiml); fail with file:line on an error."""
     from narrob_agent.dialogue.engine import default_aiml_dir
-    from narrob_agent.dialogue.queries import QUERIES
+    from narrob_agent.dialogue.queries import query_names
     from narrob_agent.dialogue.saiml import compile_dir
 
-    compiled = compile_dir(folder or default_aiml_dir(), queries=QUERIES)
+    compiled = compile_dir(folder or default_aiml_dir(), queries=query_names())
     by_state: dict[str, int] = {}
     for cat in compiled.categories:
         by_state[cat.state] = by_state.get(cat.state, 0) + 1

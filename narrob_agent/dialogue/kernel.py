@@ -427,6 +427,8 @@ class SAimlKernel(aiml.Kernel):
             rows: list[str] = []
         else:
             rows = [str(r) for r in self._ctx.query(name, params)]
+        if "limit" in elem[1]:
+            rows = rows[:int(elem[1]["limit"])]
         text = join_list(rows)
         target = elem[1].get("as")
         if target:

@@ -18,7 +18,8 @@ from narrob_agent.errors import NarrobError
 
 log = logging.getLogger(__name__)
 
-#: query name -> its parameter names.
+#: query name -> its parameter names. ``kb:NAME`` runs the knowledge base's named query NAME
+#: (see :func:`query_names`).
 QUERIES: dict[str, tuple[str, ...]] = {
     "stories": (),
     "story": ("title",),
@@ -26,6 +27,8 @@ QUERIES: dict[str, tuple[str, ...]] = {
     "gestures": (),
     "gesture": ("label",),
     "gesture_labels": ("name",),
+    "gestures_for": ("text",),
+    "gestures_for_emotion": ("emotion",),
     "concept": ("text",),
     "concept_label": ("text",),
     "concept_kind": ("text",),
@@ -36,6 +39,13 @@ QUERIES: dict[str, tuple[str, ...]] = {
     "objects": ("story",),
     "gloss": ("word",),
 }
+
+def query_names() -> dict[str, tuple[str, ...]]:
+    """:data:`QUERIES` plus the knowledge base's named queries as ``kb:NAME``."""
+    from narrob_agent.ontology.queries import NAMED
+
+    return {**QUERIES, **{f"kb:{name}": params for name, (params, _text) in NAMED.items()}}
+
 
 _ARTICLES = re.compile(r"^(?:the|a|an|this|that|these|those|your|my|our|his|her|their)\s+", re.I)
 _MAX_ROWS = 50
@@ -75,6 +85,10 @@ class KBQueries:
         self._all_concepts = None  # the story domain, read once (the dialogue never changes it)
 
     def __call__(self, name: str, params: dict) -> list[str]:
+        if name.startswith("kb:"):
+            # The knowledge base's own named queries; it binds the parameters itself.
+            rows = self.kb.run_query(name[3:], **{k: str(v) for k, v in params.items()})
+            return [" ".join(str(x) for x in row) for row in rows][:_MAX_ROWS]
         if name not in QUERIES:
             raise KeyError(f"unknown query {name!r}")
         handler = getattr(self, f"q_{name}")
@@ -141,6 +155,25 @@ class KBQueries:
         except Exception:  # an unknown name is an empty answer here, not a failure
             return []
         return list(gesture.labels) if gesture is not None else []
+
+    def q_gestures_for(self, text):
+        """Gestures the ontology suggests for a story concept ("the storm" -> ThunderGesture)."""
+        c = self._concept(text)
+        if c is None:
+            return []
+        return [self._gesture_label(row[0]) for row in self.kb.run_query("gestures_suggested_by", concept=c.name)]
+
+    def _gesture_label(self, name: str) -> str:
+        labels = self.kb.gesture(name).labels
+        return labels[0] if labels else name
+
+    def q_gestures_for_emotion(self, emotion):
+        if self.kb is None:
+            return []
+        try:
+            return [g.labels[0] if g.labels else g.name for g in self.kb.find(emotion=emotion.strip().lower())]
+        except NarrobError:  # not an emotion the ontology knows
+            return []
 
     # -- concepts -------------------------------------------------------------------------
     def _concept(self, text):

@@ -58,7 +58,7 @@ for _n in ("star", "thatstar", "topicstar", "input", "that"):
     _tag(_n, optional="index")
 # The S-AIML extensions.
 _tag("transition", "to")
-_tag("query", "name", "as empty", content=True)
+_tag("query", "name", "as empty limit", content=True)
 _tag("param", "name", content=True)
 for _n in ("startrecording", "stoprecording", "discardrecording", "playback", "stopnarration"):
     _tag(_n)
@@ -355,6 +355,8 @@ class _Checker:
             self.condition(node)
         if tag == "query":
             self.query(node)
+        if tag == "query" and "limit" in attrs and not (attrs["limit"].isdigit() and int(attrs["limit"]) >= 1):
+            raise self.fail(node, f"<query> limit must be a positive integer, not {attrs['limit']!r}")
         if tag == "query" and "as" in attrs and not _PRED_NAME.match(attrs["as"]):
             raise self.fail(node, f"<query> as={attrs['as']!r} is not a predicate name")
         elem = [tag, attrs]

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from narrob_agent.dialogue.engine import default_aiml_dir
-from narrob_agent.dialogue.queries import QUERIES
+from narrob_agent.dialogue.queries import QUERIES, query_names
 from narrob_agent.dialogue.saiml import compile_dir, compile_text
 from narrob_agent.errors import NarrobError
 
@@ -16,7 +16,7 @@ def _doc(body: str) -> str:
 
 
 def test_shipped_kb_compiles_with_states_and_queries():
-    kb = compile_dir(default_aiml_dir(), queries=QUERIES)
+    kb = compile_dir(default_aiml_dir(), queries=query_names())
     assert len(kb.categories) > 300
     assert {"recording", "confirming", "labelling", "offer_retry", "greeting",
             "choosing_story", "narrating", "after_story"} <= kb.states
