@@ -52,3 +52,40 @@ def test_a_bad_source_is_reported_in_the_dialogue(tmp_path):
     assert turn.replies[1].startswith("I could not record the gesture: ")
     assert "no-such-move" in turn.replies[1]
     assert turn.state == "global"
+
+
+def test_a_live_stream_is_recorded_from_start_to_stop(tmp_path):
+    """A nite: pipe is followed in a thread until "end of gesture" (a live Kinect stream)."""
+    import os
+    import threading
+    import time
+
+    from narrob_agent.gestures.demo import performer_frames
+    from narrob_agent.gestures.sources import nite_frame_to_bytes
+
+    fifo = tmp_path / "kinect.pipe"
+    os.mkfifo(fifo)
+    stop = threading.Event()
+
+    def viewer():  # keeps sending frames, as the NiTE viewer does, until told to stop
+        with open(fifo, "wb") as out:
+            for frame in performer_frames("come-here", duration_s=60.0):
+                if stop.is_set():
+                    break
+                out.write(nite_frame_to_bytes(frame))
+                out.flush()
+                time.sleep(0.002)
+
+    writer = threading.Thread(target=viewer, daemon=True)
+    writer.start()
+    agent = build_agent(tmp_path / "kb", source=f"nite:{fifo}", sessions_dir=tmp_path / "s", robot=False)
+    assert agent.handle("live", "watch this gesture").state == "recording"
+    capture = agent._captures["live"]
+    deadline = time.monotonic() + 30
+    while capture.source.frames_read < 40 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    turn = agent.handle("live", "end of gesture")
+    stop.set()
+    writer.join(timeout=5)
+    assert turn.state == "confirming", turn.replies
+    assert int(agent.engine.predicates("live")["recording_frames"]) >= 40
