@@ -145,6 +145,9 @@ def main() -> None:
             for g in CLASSES]
     lines.append(f"Confusion of the LSA detector on the {splits[0][0]} split (rows: label, columns: predicted):")
     lines.append(table(["label", *CLASSES], conf))
+    import datetime
+
+    lines.insert(0, f"_Run {datetime.datetime.now():%Y-%m-%d %H:%M}; space key {detector.space.key}._")
     report = "\n\n".join(lines)
     print(report)
     if "--no-write" not in args and path.resolve() == DATA.resolve():

@@ -12,8 +12,8 @@ The method:
    how specific it is (a word tied to one emotion counts more than one tied to four).
 3. A sentence is a (weighted) word-count vector folded into the space; its similarity to each
    beacon set is the mean cosine to the set's ``top_k`` nearest beacons, standardised against
-   the same measure on background documents (a sample of WordNet documents), so that generic
-   text scores about 0 and the six emotions are on one scale.
+   the same measure on background sentences (a fixed sample of WordNet's usage examples, folded
+   in the same way), so that generic text scores about 0 and the six emotions are on one scale.
 4. The highest emotion wins; below ``th_e`` the sentence is neutral; the weight is the winning
    score.
 
@@ -40,7 +40,8 @@ from narrob_agent.paths import builtin_kb_dir, cache_dir
 
 _WORD = re.compile(r"[a-z]+(?:'[a-z]+)?")
 #: Bump when the corpus or the way it is tokenised changes, so old caches are not reused.
-_SPACE_VERSION = 2
+_SPACE_VERSION = 3
+_CHUNK = 2048  # sentences scored at once
 
 _NEGATORS = frozenset({"not", "n't", "never", "no", "nobody", "nothing", "neither", "nor", "without",
                        "hardly", "barely"})
@@ -90,7 +91,7 @@ class EmotionConfig:
             this and clipped to [0, 1] (so 1.0 means 10 standard deviations above generic text).
     """
 
-    th_e: float = 0.17
+    th_e: float = 0.10
     top_k: int = 40
     negation_weight: float = 0.0
     intensifier_weight: float = 1.5
@@ -191,6 +192,21 @@ def _corpus(config: LsaConfig, stories: list[Path]) -> list[list[str]]:
     return [d for d in docs if d]
 
 
+def _background_docs(config: LsaConfig, stories: list[Path], n: int = 4000) -> tuple[str, ...]:
+    """Lemmas of generic English sentences: a fixed sample of WordNet's usage examples
+    ("he cried bitterly", "the house was dark"), or the corpus's own paragraphs without WordNet."""
+    if config.use_wordnet:
+        from narrob_agent.wordnet import wordnet
+
+        texts = [e for syn in wordnet().all_synsets() for e in syn.examples()]
+    else:
+        texts = [p for path in stories for p in re.split(r"\n\s*\n", path.read_text("utf-8"))]
+    rng = np.random.default_rng(config.seed)
+    pick = rng.choice(len(texts), size=min(n, len(texts)), replace=False) if texts else []
+    docs = (" ".join(lemmatise(texts[i])) for i in sorted(pick))
+    return tuple(d for d in docs if d)
+
+
 @dataclass(frozen=True)
 class LsaSpace:
     """The fitted conceptual space: vocabulary, IDF and unit term vectors (terms x dims)."""
@@ -198,7 +214,7 @@ class LsaSpace:
     terms: tuple[str, ...]
     idf: np.ndarray
     term_vectors: np.ndarray  # float32, each row unit length (or zero)
-    background: np.ndarray  # float32 unit vectors of sample documents, for centring scores
+    background_docs: tuple[str, ...]  # lemmas (space-joined) of generic sentences, for centring
     key: str
 
     @functools.cached_property
@@ -217,25 +233,24 @@ class LsaSpace:
                               sublinear_tf=True, dtype=np.float32)
         X = vec.fit_transform(docs)
         svd = TruncatedSVD(n_components=config.dims, random_state=config.seed, n_iter=5)
-        D = svd.fit_transform(X)
+        svd.fit(X)
         terms = (svd.components_.T * svd.singular_values_ ** config.term_weight_power).astype(np.float32)
         terms /= np.maximum(np.linalg.norm(terms, axis=1, keepdims=True), 1e-12)
-        rng = np.random.default_rng(config.seed)
-        sample = D[rng.choice(len(D), size=min(3000, len(D)), replace=False)].astype(np.float32)
-        sample /= np.maximum(np.linalg.norm(sample, axis=1, keepdims=True), 1e-12)
-        return cls(tuple(vec.get_feature_names_out()), vec.idf_.astype(np.float32), terms, sample, key)
+        return cls(tuple(vec.get_feature_names_out()), vec.idf_.astype(np.float32), terms,
+                   _background_docs(config, stories), key)
 
     def save(self, path: Path) -> None:
         from narrob_agent.fileio import atomic_open
 
         with atomic_open(path, "wb", encoding=None) as handle:
             np.savez(handle, terms=np.array(self.terms), idf=self.idf, term_vectors=self.term_vectors,
-                     background=self.background, key=np.array(self.key))
+                     background_docs=np.array(self.background_docs), key=np.array(self.key))
 
     @classmethod
     def load(cls, path: Path) -> LsaSpace:
         with np.load(path, allow_pickle=False) as z:
-            return cls(tuple(z["terms"].tolist()), z["idf"], z["term_vectors"], z["background"], str(z["key"]))
+            return cls(tuple(z["terms"].tolist()), z["idf"], z["term_vectors"],
+                       tuple(z["background_docs"].tolist()), str(z["key"]))
 
 
 _SPACES: dict[str, LsaSpace] = {}
@@ -316,8 +331,11 @@ class EmotionDetector:
         self.beacon_owner = np.array(owners)
         self.beacon_weight = np.array(weights, dtype=np.float32)
         self.beacon_counts = np.bincount(self.beacon_owner, minlength=len(EKMAN))
-        # Background level and spread of each emotion: the same measure on generic documents.
-        background = self._set_similarity(space.background)
+        # Background level and spread of each emotion: the same measure on generic sentences,
+        # folded in the way story sentences are.
+        background = self._set_similarity(self._fold([d.split() for d in space.background_docs]))
+        if not len(background):
+            background = np.zeros((1, len(EKMAN)), dtype=np.float32)
         self.background_level = background.mean(axis=0)
         self.background_spread = np.maximum(background.std(axis=0), 1e-6)
 
@@ -335,13 +353,20 @@ class EmotionDetector:
 
     def vectors(self, sentences: Sequence[Sentence]) -> np.ndarray:
         """(n, dims) unit sentence vectors in the conceptual space (zero rows for no known word)."""
+        cfg = self.config
+        return self._fold([word_weights(s, cfg.window, cfg.negation_weight, cfg.intensifier_weight)
+                           for s in sentences])
+
+    def _fold(self, docs: Sequence[Sequence]) -> np.ndarray:
+        """Fold documents (lists of lemmas or of (lemma, weight)) into unit vectors of the space."""
         from scipy.sparse import csr_matrix
 
         cfg, index, idf = self.config, self.space.index, self.space.idf
         lexicon = nrc_lexicon()
         rows, cols, vals = [], [], []
-        for r, sent in enumerate(sentences):
-            for lem, w in word_weights(sent, cfg.window, cfg.negation_weight, cfg.intensifier_weight):
+        for r, doc in enumerate(docs):
+            for item in doc:
+                lem, w = (item, 1.0) if isinstance(item, str) else item
                 j = index.get(lem)
                 if j is None:
                     j = index.get(_morphy(lem))
@@ -350,7 +375,7 @@ class EmotionDetector:
                     cols.append(j)
                     vals.append(w * idf[j] * (1.0 + cfg.lexicon_boost * (lem in lexicon)))
         counts = csr_matrix((np.array(vals, dtype=np.float32), (rows, cols)),
-                            shape=(len(sentences), len(self.space.terms)))
+                            shape=(len(docs), len(self.space.terms)))
         counts.sum_duplicates()
         vec = np.asarray(counts @ self.space.term_vectors, dtype=np.float32)
         norms = np.linalg.norm(vec, axis=1, keepdims=True)
@@ -360,6 +385,8 @@ class EmotionDetector:
         """(n, 6) emotion scores in [0, 1] (column order :data:`EKMAN`)."""
         if not sentences:
             return np.zeros((0, len(EKMAN)), dtype=np.float32)
+        if len(sentences) > _CHUNK:  # bounds the (sentences x beacons) similarity matrix
+            return np.vstack([self.scores(sentences[i:i + _CHUNK]) for i in range(0, len(sentences), _CHUNK)])
         vec = self.vectors(sentences)
         z = (self._set_similarity(vec) - self.background_level) / self.background_spread
         raw = z / self.config.z_scale

@@ -39,11 +39,20 @@ class GestureConfig:
             no number, 0.5 keeps "went" from triggering "come" only when a direct match exists.
         similarity_only_without_direct: the paper's "otherwise": score verbs only in sentences
             where no label matched directly.
+        phrase_senses: let multi-word labels take part in the similarity stage through their
+            head word's sense. Off by default: a label "come here" (sense come.v.01) would
+            otherwise turn every "came" and "went" of a story into a beckoning gesture.
+        general_verbs: let a verb more general than a label's sense (its is-a ancestor, such
+            as "go" for follow.v.01 or "behave" for ramp.v.01) trigger that label. Off by
+            default: a more specific verb ("sob" under weep) is a kind of the labelled action,
+            a more general one is not.
         max_tags: keep at most this many tags per sentence (best priority first).
     """
 
     t_sim: float = 0.5
     similarity_only_without_direct: bool = True
+    phrase_senses: bool = False
+    general_verbs: bool = False
     max_tags: int = 8
 
     def __post_init__(self) -> None:
@@ -82,11 +91,15 @@ class GestureLexicon:
         for entry in self.entries:
             self.phrases.setdefault(entry.words, []).append(entry)
         self.max_words = max((len(k) for k in self.phrases), default=0)
-        # One entry per distinct verb sense, first label wins (keeps ties deterministic).
+        # One entry per distinct verb sense, first label wins (keeps ties deterministic);
+        # ``word_senses`` leaves out the head-word senses of multi-word labels.
         self.senses: dict[str, LabelEntry] = {}
+        self.word_senses: dict[str, LabelEntry] = {}
         for entry in self.entries:
             if entry.synset and entry.synset not in self.senses:
                 self.senses[entry.synset] = entry
+            if entry.synset and len(entry.words) == 1 and entry.synset not in self.word_senses:
+                self.word_senses[entry.synset] = entry
 
     @classmethod
     def from_labels(cls, labels: Iterable, lemmatize: Callable[[str], list[str]] | None = None,
@@ -193,6 +206,10 @@ class WordNetScorer:
         dist["*ROOT*"] = max(dist.values()) + 1
         return dist
 
+    def is_ancestor(self, a: str, b: str) -> bool:
+        """Whether sense ``a`` is a proper is-a ancestor of sense ``b``."""
+        return a != b and a in self._ancestors(b)
+
     def similarity(self, a: str, b: str) -> float:
         """Path similarity 1 / (1 + shortest is-a path) between two verb senses."""
         if a == b:
@@ -232,7 +249,7 @@ class GestureMatcher:
         self.lexicon = lexicon
         self.config = config or GestureConfig()
         self._scorer: WordNetScorer | None = None
-        self._verb_cache: dict[str, tuple[float, LabelEntry | None, str | None]] = {}
+        self._verb_cache: dict[tuple[str, bool], tuple[float, LabelEntry | None, str | None]] = {}
 
     @property
     def scorer(self) -> WordNetScorer:
@@ -279,11 +296,12 @@ class GestureMatcher:
                                                     method="label", label=entry.text, span_end=i + n)))
             covered.update(range(i, i + n))
             i += n
-        if self.lexicon.senses and not (found and self.config.similarity_only_without_direct):
+        senses = self.lexicon.senses if self.config.phrase_senses else self.lexicon.word_senses
+        if senses and not (found and self.config.similarity_only_without_direct):
             for tok in tokens:
                 if tok.pos != "VERB" or tok.i in covered:
                     continue
-                score, entry, sense = self._best_for_verb(tok.lemma.lower())
+                score, entry, sense = self._best_for_verb(tok.lemma.lower(), senses)
                 if entry is not None and score >= self.config.t_sim:
                     reason = (f"verb '{tok.text}' (lemma {tok.lemma.lower()}, first sense {sense}) is "
                               f"{score:.2f}-similar to {entry.synset} of label '{entry.text}' "
@@ -298,18 +316,21 @@ class GestureMatcher:
                                    tag.reason, priority, tag.method, tag.label, tag.span_end))
         return tags
 
-    def _best_for_verb(self, lemma: str) -> tuple[float, LabelEntry | None, str | None]:
-        cached = self._verb_cache.get(lemma)
+    def _best_for_verb(self, lemma: str, senses: dict[str, LabelEntry]) -> tuple[float, LabelEntry | None, str | None]:
+        key = (lemma, senses is self.lexicon.senses)
+        cached = self._verb_cache.get(key)
         if cached is not None:
             return cached
         sense = self.scorer.first_sense(lemma)
         best: tuple[float, LabelEntry | None, str | None] = (0.0, None, sense)
         if sense is not None:
-            for name, entry in self.lexicon.senses.items():
+            for name, entry in senses.items():
+                if not self.config.general_verbs and self.scorer.is_ancestor(sense, name):
+                    continue
                 score = self.scorer.similarity(sense, name)
                 if score > best[0]:
                     best = (score, entry, sense)
-        self._verb_cache[lemma] = best
+        self._verb_cache[key] = best
         return best
 
 

@@ -90,3 +90,19 @@ def test_labels_come_from_any_kb_shape():
         GestureLexicon.from_labels([{"gesture": "", "text": "x"}])
     with pytest.raises(NarrobError, match="t_sim"):
         GestureConfig(t_sim=1.5)
+
+
+def test_phrase_labels_join_the_similarity_stage_only_when_asked(lexicon, parser):
+    text = "The old woman came to the well."
+    assert _tags(GestureMatcher(lexicon), parser, text) == []
+    tags = _tags(GestureMatcher(lexicon, GestureConfig(phrase_senses=True)), parser, text)
+    assert [(t.gesture, t.trigger_text, t.method) for t in tags] == [("ComeHereGesture", "came", "similarity")]
+
+
+def test_a_more_general_verb_does_not_trigger_a_specific_label(parser):
+    lexicon = GestureLexicon.from_labels([{"gesture": "FollowGesture", "text": "follow", "lemma": "follow",
+                                           "synset": "follow.v.01"}])
+    text = "They went into the forest."  # go (travel.v.01) is the is-a parent of follow.v.01
+    assert _tags(GestureMatcher(lexicon), parser, text) == []
+    tags = _tags(GestureMatcher(lexicon, GestureConfig(general_verbs=True)), parser, text)
+    assert [(t.gesture, t.score) for t in tags] == [("FollowGesture", 0.5)]
