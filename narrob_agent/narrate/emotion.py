@@ -331,6 +331,9 @@ class EmotionDetector:
         self.beacon_owner = np.array(owners)
         self.beacon_weight = np.array(weights, dtype=np.float32)
         self.beacon_counts = np.bincount(self.beacon_owner, minlength=len(EKMAN))
+        # Per emotion, its beacons as one contiguous matrix and their weights.
+        self._sets = [(np.ascontiguousarray(self.beacon_vectors[self.beacon_owner == e]),
+                       self.beacon_weight[self.beacon_owner == e]) for e in range(len(EKMAN))]
         # Background level and spread of each emotion: the same measure on generic sentences,
         # folded in the way story sentences are.
         background = self._set_similarity(self._fold([d.split() for d in space.background_docs]))
@@ -341,11 +344,13 @@ class EmotionDetector:
 
     def _set_similarity(self, vectors: np.ndarray) -> np.ndarray:
         """(n, 6): for each vector, the mean weighted cosine of its top_k beacons per set."""
-        sims = vectors @ self.beacon_vectors.T * self.beacon_weight  # (n, B)
         out = np.zeros((len(vectors), len(EKMAN)), dtype=np.float32)
         k = self.config.top_k
-        for e in range(len(EKMAN)):
-            block = sims[:, self.beacon_owner == e]
+        for e, (beacons, weights) in enumerate(self._sets):
+            if not len(weights):
+                continue
+            block = vectors @ beacons.T
+            block *= weights
             kk = min(k, block.shape[1])
             top = np.partition(block, block.shape[1] - kk, axis=1)[:, -kk:]
             out[:, e] = top.mean(axis=1)

@@ -165,26 +165,40 @@ class SpacyParser(Parser):
 
     def _parse_pieces(self, pieces: list[str]) -> Iterator[list[Sentence]]:
         for doc in self.nlp.pipe(pieces, batch_size=self.batch_size):
-            yield [_spacy_sentence(span) for span in doc.sents]
+            yield _spacy_sentences(doc)
 
 
-def _spacy_sentence(span) -> Sentence:
-    # Whitespace tokens (from runs of spaces) carry no word: drop them and renumber.
-    words = [t for t in span if not t.is_space]
-    index = {t.i: k for k, t in enumerate(words)}
-    tokens = []
-    for k, t in enumerate(words):
-        head = t.head
-        while head.i not in index and head.i != head.head.i:  # head was a dropped space
-            head = head.head
-        is_root = t.dep_ == "ROOT" or head.i == t.i or head.i not in index
-        dep = "root" if is_root else _CLEAR_TO_UD.get(t.dep_, t.dep_.lower() or "dep")
-        tokens.append(Token(k, t.text, t.lemma_ or t.text, t.pos_, -1 if is_root else index[head.i],
-                            dep, t.idx, t.idx + len(t.text)))
-    if not words:
-        return Sentence(span.text, span.start_char, span.end_char, ())
-    start, end = words[0].idx, words[-1].idx + len(words[-1].text)
-    return Sentence(span.doc.text[start:end], start, end, tuple(tokens))
+def _spacy_sentences(doc) -> list[Sentence]:
+    # One pass over the tokens (creating spaCy Token objects is the costly part), then the
+    # sentences are cut from plain lists. Whitespace tokens (runs of spaces) carry no word:
+    # they are dropped and the rest renumbered.
+    rows = []
+    for t in doc:
+        rows.append((t.text, t.lemma_, t.pos_, t.dep_, t.idx, t.head.i, t.is_space, t.is_sent_start))
+    if not rows:
+        return []
+    starts = [k for k, r in enumerate(rows) if r[7] or k == 0] + [len(rows)]
+    text = doc.text
+    out = []
+    for a, b in zip(starts, starts[1:]):
+        keep = [k for k in range(a, b) if not rows[k][6]]
+        if not keep:
+            continue
+        index = {k: n for n, k in enumerate(keep)}
+        tokens = []
+        for n, k in enumerate(keep):
+            word, lemma, pos, dep, idx, head, _space, _start = rows[k]
+            hops = 0
+            while head not in index and a <= head < b and rows[head][5] != head and hops < 50:
+                head = rows[head][5]  # the head was a dropped space: climb to its head
+                hops += 1
+            is_root = dep == "ROOT" or head == k or head not in index
+            label = "root" if is_root else _CLEAR_TO_UD.get(dep, dep.lower() or "dep")
+            tokens.append(Token(n, word, lemma or word, pos, -1 if is_root else index[head], label,
+                                idx, idx + len(word)))
+        start, end = tokens[0].start_char, tokens[-1].end_char
+        out.append(Sentence(text[start:end], start, end, tuple(tokens)))
+    return out
 
 
 @functools.lru_cache(maxsize=1)
