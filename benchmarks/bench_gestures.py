@@ -42,14 +42,33 @@ def bench_batch(total: int = 240_000) -> list[list]:
         mapper.map_frames(pos[:1000], quat[:1000], conf[:1000], oconf[:1000])      # warm up
         best = min(_timed(lambda: mapper.map_frames(pos, quat, conf, oconf)) for _ in range(3))
         rows.append([f"map_frames ({variant})", f"{total:,}", f"{best * 1000:.0f} ms", f"{total / best:,.0f}"])
-    n = 20_000
+    n = 100_000
     t = np.arange(n) / 30.0
     pipe = GesturePipeline()
     best = min(_timed(lambda: pipe.run(times_s=t, positions_m=pos[:n], quaternions=quat[:n],
                                        position_confidence=conf[:n], orientation_confidence=oconf[:n]))
                for _ in range(2))
-    rows.append(["whole pipeline, batch (despike, map, smooth, limit)", f"{n:,}", f"{best * 1000:.0f} ms",
+    rows.append(["whole pipeline, batch, demo performers (1 % spikes)", f"{n:,}", f"{best * 1000:.0f} ms",
                  f"{n / best:,.0f}"])
+    shared = _report.shared_dir()
+    if shared is not None:
+        from narrob_agent.gestures.skeleton import stack_frames
+
+        frames = []
+        for csv in sorted((shared / "data" / "kinect2-labanotation").glob("*.csv")):
+            frames += list(open_source(f"kinect2:{csv}"))
+        _, p, q, c, o = stack_frames(frames)
+        reps = 100
+        p, q, c, o = (np.concatenate([a] * reps) for a in (p, q, c, o))
+        t = np.arange(len(p)) / 30.0
+        mapper = SkeletonMapper()
+        best = min(_timed(lambda: mapper.map_frames(p, q, c, o)) for _ in range(3))
+        rows.append(["map_frames (exact), six real Kinect v2 recordings x100", f"{len(p):,}",
+                     f"{best * 1000:.0f} ms", f"{len(p) / best:,.0f}"])
+        best = min(_timed(lambda: pipe.run(times_s=t, positions_m=p, quaternions=q, position_confidence=c,
+                                           orientation_confidence=o)) for _ in range(2))
+        rows.append(["whole pipeline, batch, the same", f"{len(p):,}", f"{best * 1000:.0f} ms",
+                     f"{len(p) / best:,.0f}"])
     return rows
 
 
@@ -102,6 +121,9 @@ def main() -> None:
              + _report.table(["frames", "wall time", "frames/s handled", "latency p50", "latency p99", "latency max"],
                              [[stream["frames"], f"{stream['wall_s']:.2f} s", f"{stream['fps']:.1f}",
                                f"{stream['p50']:.3f} ms", f"{stream['p99']:.3f} ms", f"{stream['max']:.3f} ms"]]))
+    body += ("\n\n`map_frames` is the vectorised mapping (what `narrob map` runs per batch). The whole "
+             "pipeline is slower: spike rejection and velocity limiting are sequential by nature; they "
+             "run vectorised only over stretches where nothing is rejected or limited.")
     body += ("\n\nLatency: from a frame read off the pipe to its three joint-group commands given to the "
              "robot (mapping, despike, smoothing, mirror, limits, `set_targets`); physics stepping and "
              "rendering excluded. Targets: batch at least 100,000 frames/s, streaming p99 under 2 ms.")

@@ -64,6 +64,7 @@ class LineOfBestFit:
         self._t: list[float] = []
         self._y: np.ndarray | None = None
         self._rejected: np.ndarray | None = None
+        self._touched = False
         self.spikes_ = 0
         return self
 
@@ -85,6 +86,7 @@ class LineOfBestFit:
             self._rejected = np.where(spike, self._rejected + 1, 0)
             # Hold the last good sample (an extrapolated line can wander during a spike).
             y = np.where(spike, self._y[-1], y)
+            self._touched = bool(spike.any() or accepted_jump.any())
             if accepted_jump.any():
                 # A jump that persisted: restart those signals' windows from the new level.
                 self._y[:, accepted_jump] = y[accepted_jump]
@@ -101,19 +103,42 @@ class LineOfBestFit:
     def clean_batch(self, times_s: np.ndarray, values: np.ndarray) -> np.ndarray:
         """Batch :meth:`clean` over a sequence (n,) x (n, m), from a reset state.
 
-        Vectorised check first: if no sample strays from the line through the raw samples
-        before it, streaming would have replaced nothing, and the raw values are the answer.
-        Otherwise the samples are cleaned one by one, exactly as streaming does.
+        Vectorised check first: where no sample strays from the line through the raw samples
+        before it, streaming would replace nothing and the raw values are the answer; from
+        each sample that does, the samples are cleaned one by one, exactly as streaming does,
+        until the window is raw again.
         """
         times = np.asarray(times_s, dtype=float)
         vals = np.asarray(values, dtype=float).reshape(len(times), -1)
         self.reset()
-        if self.spike_threshold is None or len(times) < 3 or not self._any_jump(times, vals):
+        n = len(times)
+        if self.spike_threshold is None or n < 3:
             return vals.copy()
-        out = np.stack([self.clean(t, v) for t, v in zip(times, vals)])
+        flagged = np.flatnonzero(self._jump_flags(times, vals))
+        out = vals.copy()
+        i = int(flagged[0]) if len(flagged) else n
+        while i < n:
+            # Nothing was changed in the k samples before i, so streaming's window there
+            # holds the raw samples: start it from them and clean one by one until k
+            # samples in a row pass untouched; from then on the raw check is exact again.
+            lo = max(0, i - self.k)
+            self._t, self._y = times[lo:i].tolist(), out[lo:i].copy()
+            self._rejected = np.zeros(vals.shape[1], dtype=int)
+            quiet = 0
+            while i < n and quiet < self.k:
+                self._touched = False
+                out[i] = self.clean(times[i], vals[i])
+                quiet = 0 if self._touched or self._rejected.any() else quiet + 1
+                i += 1
+            later = flagged[flagged >= i]
+            i = int(later[0]) if len(later) else n
+        spikes = self.spikes_
+        self.reset()
+        self.spikes_ = spikes
         return out
 
-    def _any_jump(self, times: np.ndarray, vals: np.ndarray) -> bool:
+    def _jump_flags(self, times: np.ndarray, vals: np.ndarray) -> np.ndarray:
+        """(n,) True where a sample strays from the line through the raw samples before it."""
         n, k = len(times), self.k
         t = times - times[0]
         c = lambda a: np.concatenate([np.zeros((1,) + a.shape[1:]), np.cumsum(a, 0)])  # noqa: E731
@@ -132,7 +157,9 @@ class LineOfBestFit:
         if self.group_size > 1:
             dev = np.linalg.norm(dev.reshape(len(dev), -1, self.group_size), axis=-1)
         # A margin keeps rounding differences between the two paths from mattering.
-        return bool((dev > self.spike_threshold * 0.999).any())
+        flags = np.zeros(n, dtype=bool)
+        flags[2:] = (dev > self.spike_threshold * 0.999).reshape(len(dev), -1).any(-1)
+        return flags
 
     def smooth(self, times_s: np.ndarray, values: np.ndarray) -> np.ndarray:
         """Batch path over a whole sequence (n,) x (n, m); same result as streaming from a reset state."""
@@ -208,21 +235,37 @@ class Limiter:
     def run(self, times_s: np.ndarray, targets: np.ndarray) -> np.ndarray:
         """Batch path: :meth:`step` over a sequence (n,) x (n, m), continuing from the current state.
 
-        Vectorised up to the first frame whose speed needs limiting, then frame by frame.
+        Vectorised while no speed needs limiting; frame by frame from a frame that does
+        until one passes unlimited again (same result as :meth:`step`).
         """
         times = np.asarray(times_s, dtype=float)
         want = np.asarray(targets, dtype=float).reshape(len(times), len(self.names))
+        n, i, parts = len(times), 0, []
+        while i < n:
+            # In chunks, so that frequent limiting does not make this quadratic.
+            cmd, stop = self._unlimited_prefix(times[i:i + 512], want[i:i + 512])
+            if stop:
+                parts.append(cmd[:stop])
+                self._last, self._t = cmd[stop - 1].copy(), float(times[i + stop - 1])
+                i += stop
+            while i < n:
+                before = self.clipped_
+                parts.append(self.step(times[i], want[i])[None])
+                i += 1
+                if self.clipped_ == before:
+                    break
+        return np.vstack(parts) if parts else np.zeros((0, len(self.names)))
+
+    def _unlimited_prefix(self, times: np.ndarray, want: np.ndarray) -> tuple[np.ndarray, int]:
+        """Commands for ``want`` if no speed limit applied, and how many frames that holds for."""
         n = len(times)
-        if n == 0:
-            return np.zeros((0, len(self.names)))
         hold = self.rest if self._last is None else self._last
         finite = np.isfinite(want)
         idx = np.maximum.accumulate(np.where(finite, np.arange(n)[:, None], -1), axis=0)
         filled = np.where(idx >= 0, want[np.maximum(idx, 0), np.arange(want.shape[1])], hold)
         cmd = np.clip(filled, self.lower, self.upper)
         if self._last is None:
-            prev = np.vstack([cmd[:1], cmd[:-1]])
-            first_dt = 0.0
+            prev, first_dt = np.vstack([cmd[:1], cmd[:-1]]), 0.0
         else:
             prev = np.vstack([self._last[None], cmd[:-1]])
             first_dt = 1.0 / 30.0 if self._t is None else max(times[0] - self._t, 0.0)
@@ -230,8 +273,4 @@ class Limiter:
         too_fast = (np.abs(cmd - prev) > self.max_speed * dt[:, None]).any(-1)
         if self._last is None:
             too_fast[0] = False
-        stop = int(np.argmax(too_fast)) if too_fast.any() else n
-        if stop:
-            self._last, self._t = cmd[stop - 1].copy(), float(times[stop - 1])
-        rest = [self.step(t, row) for t, row in zip(times[stop:], want[stop:])]
-        return np.vstack([cmd[:stop]] + ([np.stack(rest)] if rest else []))
+        return cmd, int(np.argmax(too_fast)) if too_fast.any() else n
