@@ -9,6 +9,7 @@ Run: .venv/bin/python benchmarks/bench_annotate.py [--skip-big]
 from __future__ import annotations
 
 import json
+import os
 import resource
 import subprocess
 import sys
@@ -68,12 +69,15 @@ def _bad_inputs(skip_big: bool) -> list[list]:
             para = ("The miller's daughter sat in the room full of straw and wept, for she did not "
                     "know how to spin it into gold. ") * 6
             (d / "big_10mb.txt").write_text("\n\n".join([para] * (10_500_000 // (len(para) + 2))))
-        for path in sorted(d.iterdir()):
-            r = _measure(1, [str(path)])
+        runs = [(p, 1) for p in sorted(d.iterdir())]
+        runs += [(d / "big_10mb.txt", 2)] if not skip_big else []
+        for path, jobs in runs:
+            r = _measure(jobs, [str(path)])
             outcome = (f"error: {r['failed'][0]}" if r["failed"] else
-                       f"warning: {r['warnings'][0]}" if r["warnings"] else f"{r['sentences']} sentences annotated")
-            rows.append([path.name, f"{path.stat().st_size:,}", outcome, f"{r['wall_s']:.1f}",
-                         f"{r['peak_parent_mb']:.0f}"])
+                       f"warning: {r['warnings'][0]}" if r["warnings"] else f"{r['sentences']:,} sentences annotated")
+            outcome = outcome.replace(str(d) + "/", "")
+            peak = max(r["peak_parent_mb"], r["peak_worker_mb"])
+            rows.append([path.name, f"{path.stat().st_size:,}", jobs, outcome, f"{r['wall_s']:.1f}", f"{peak:.0f}"])
             print(rows[-1], flush=True)
     return rows
 
@@ -98,16 +102,20 @@ def main() -> None:
             rows.append([jobs, r["files"], f"{r['sentences']:,}", f"{r['wall_s']:.1f}", f"{rate:.0f}",
                          f"{peak:.0f}" + (" per worker" if jobs > 1 else ""), len(r["failed"])])
             print(rows[-1], flush=True)
+        load = os.getloadavg()[0]
         body.append(f"All {len(files)} tales of `../shared/data/stories` ({words:,} words), `jsonl` output, "
                     "spaCy parser, the built-in knowledge base. Wall time includes starting the workers "
-                    f"(each loads spaCy, WordNet and the cached LSA space: {startup:.1f} s in a fresh process).")
+                    f"(each loads spaCy, WordNet and the cached LSA space: {startup:.1f} s in a fresh process). "
+                    f"Load average when the runs began: {load:.1f} on {os.cpu_count()} cores (other jobs "
+                    "share this machine).")
         body.append(table(["workers", "files", "sentences", "wall s", "sentences/s", "peak RSS MB", "failed"], rows))
         verdict = "met" if rates[2] >= TARGET_2 else "NOT met"
         body.append(f"Target {TARGET_2:.0f} sentences/s with 2 workers: **{verdict}** ({rates[2]:.0f}/s; "
                     f"{rates[2] / rates[1]:.2f}x the single worker).")
     bad = _bad_inputs(skip_big)
-    body.append("Bad and extreme inputs (one worker each, through the batch path of `narrob annotate`):")
-    body.append(table(["input", "bytes", "outcome", "wall s", "peak RSS MB"], bad))
+    body.append("Bad and extreme inputs, through the batch path of `narrob annotate` (with 2 workers a "
+                "large story is cut into parts at paragraph breaks and spread over them):")
+    body.append(table(["input", "bytes", "workers", "outcome", "wall s", "peak RSS MB"], bad))
     write_section("annotate", "Story annotation (`narrob annotate`)", "\n\n".join(body))
 
 

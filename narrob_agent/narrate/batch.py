@@ -10,6 +10,7 @@ reported in the result and the others carry on.
 
 from __future__ import annotations
 
+import dataclasses
 import multiprocessing as mp
 import os
 import sys
@@ -24,6 +25,9 @@ from narrob_agent.narrate.formats import FORMATS, SUFFIXES, render
 
 #: Files above this size are refused (a story is rarely more than a few MB).
 MAX_FILE_BYTES = 64 * 1024 * 1024
+#: With several workers, a story longer than twice this (characters) is cut into parts of
+#: about this size at paragraph breaks, and the parts are spread over the workers.
+PART_CHARS = 500_000
 STORY_SUFFIXES = (".txt", ".md", ".text", ".story")
 _UMASK = os.umask(0o022)
 os.umask(_UMASK)
@@ -123,8 +127,18 @@ def _init_worker(labels: list[dict], config, single_thread: bool = False) -> Non
         from threadpoolctl import threadpool_limits
 
         threadpool_limits(1)
+    try:
+        _WORKER["annotator"] = Annotator(labels, config)
+        _WORKER.pop("error", None)
+    except Exception as exc:  # noqa: BLE001 - a worker that dies at start is respawned forever
+        _WORKER["annotator"] = None
+        _WORKER["error"] = str(exc) if isinstance(exc, NarrobError) else f"{type(exc).__name__}: {exc}"
 
-    _WORKER["annotator"] = Annotator(labels, config)
+
+def _annotator():
+    if _WORKER.get("annotator") is None:
+        raise NarrobError(f"the annotator could not be built: {_WORKER.get('error', 'unknown error')}")
+    return _WORKER["annotator"]
 
 
 def _annotate_one(item: StoryInput, text: str | None, fmt: str, out_dir: str | None) -> FileResult:
@@ -133,7 +147,7 @@ def _annotate_one(item: StoryInput, text: str | None, fmt: str, out_dir: str | N
         warning = None
         if text is None:
             text, warning = read_story(item)
-        annotations = _WORKER["annotator"].annotate_text(text, item.name) if text.strip() else []
+        annotations = _annotator().annotate_text(text, item.name) if text.strip() else []
         rendered = render(annotations, fmt, source=item.name)
         output = rendered
         if out_dir is not None:
@@ -150,6 +164,40 @@ def _annotate_one(item: StoryInput, text: str | None, fmt: str, out_dir: str | N
 
 def _star(args) -> FileResult:
     return _annotate_one(*args)
+
+
+def _annotate_part(args) -> tuple[list, str | None]:
+    """Annotations of one part of a large story, with offsets into the whole story."""
+    from narrob_agent.narrate.parsing import _shift
+
+    text, offset = args
+    try:
+        anns = _annotator().annotate_text(text)
+    except NarrobError as exc:
+        return [], str(exc)
+    except Exception as exc:  # noqa: BLE001 - reported for the whole file
+        return [], f"{type(exc).__name__}: {exc}"
+    return [dataclasses.replace(a, sentence=_shift(a.sentence, offset)) for a in anns], None
+
+
+def _run_task(task):
+    kind, payload = task
+    return _star(payload) if kind == "file" else _annotate_part(payload)
+
+
+def split_for_workers(text: str, target_chars: int | None = None) -> list[tuple[int, str]]:
+    """Cut a large story at paragraph breaks into ``(offset, part)`` of about ``target_chars``
+    (default :data:`PART_CHARS`)."""
+    target_chars = target_chars or PART_CHARS
+    parts, start = [], 0
+    while len(text) - start > target_chars:
+        cut = text.find("\n\n", start + target_chars)
+        if cut < 0:
+            break
+        parts.append((start, text[start:cut]))
+        start = cut
+    parts.append((start, text[start:]))
+    return parts
 
 
 def labels_as_data(labels: Iterable) -> list[dict]:
@@ -189,16 +237,69 @@ def annotate_batch(items: list[StoryInput], labels: Iterable, config=None, fmt: 
                 yield FileResult(item.name, None, 0, 0.0, str(exc))
                 continue
         tasks.append((item, text, fmt, out))
-    jobs = min(jobs, max(1, len(tasks)))
+    big = any(item.path is not None and _size(item.path) > 2 * PART_CHARS for item, *_rest in tasks)
+    if not big:
+        jobs = min(jobs, max(1, len(tasks)))
     if jobs == 1:
         _init_worker(data, config)
+        if _WORKER.get("annotator") is None:
+            raise NarrobError(f"the annotator could not be built: {_WORKER.get('error')}")
         for task in tasks:
             yield _annotate_one(*task)
         return
+    # A large story is cut into parts at paragraph breaks, so that it too is spread over the
+    # workers; its parts come back in order and are joined, rendered and written here.
+    work, plans = [], []
+    for item, text, fmt_, out_ in tasks:
+        parts = None
+        if item.path is not None and _size(item.path) > 2 * PART_CHARS:
+            try:
+                text, _warning = read_story(item)
+                parts = split_for_workers(text)
+            except NarrobError as exc:
+                plans.append(("done", FileResult(item.name, None, 0, 0.0, str(exc))))
+                continue
+        if parts is None or len(parts) < 2:
+            work.append(("file", (item, text, fmt_, out_)))
+            plans.append(("file", None))
+        else:
+            work.extend(("part", p[::-1]) for p in parts)
+            plans.append(("parts", (item, len(parts))))
     _ensure_shared_caches(config)
     ctx = mp.get_context("spawn")  # fork after BLAS/torch threads have started can hang
     with ctx.Pool(jobs, initializer=_init_worker, initargs=(data, config, True)) as pool:
-        yield from pool.imap(_star, tasks, chunksize=1)
+        results = pool.imap(_run_task, work, chunksize=1)
+        for kind, plan in plans:
+            if kind == "done":
+                yield plan
+            elif kind == "file":
+                yield next(results)
+            else:
+                yield _join_parts(plan[0], [next(results) for _ in range(plan[1])], fmt, out)
+
+
+def _size(path: Path) -> int:
+    try:
+        return path.stat().st_size
+    except OSError:
+        return 0
+
+
+def _join_parts(item: StoryInput, parts: list, fmt: str, out_dir: str | None) -> FileResult:
+    t0 = time.perf_counter()
+    errors = [err for _anns, err in parts if err]
+    if errors:
+        return FileResult(item.name, None, 0, 0.0, f"{item.name}: {errors[0]}")
+    annotations = [dataclasses.replace(a, index=i)
+                   for i, a in enumerate(a for anns, _err in parts for a in anns)]
+    rendered = render(annotations, fmt, source=item.name)
+    output = rendered
+    if out_dir is not None:
+        target = Path(out_dir) / (item.out_name + SUFFIXES[fmt])
+        atomic_write_text(target, rendered)
+        os.chmod(target, 0o666 & ~_UMASK)
+        output = str(target)
+    return FileResult(item.name, output, len(annotations), time.perf_counter() - t0)
 
 
 def _ensure_shared_caches(config) -> None:

@@ -104,3 +104,18 @@ def test_cli_models_download_without_stanza_says_how_to_install():
         pass
     result = CliRunner().invoke(main, ["models", "download"])
     assert result.exit_code == 2 and "narrob-agent[stanza]" in result.output
+
+
+def test_a_large_story_is_split_over_workers_and_joined_in_order(tmp_path, plain_labels, monkeypatch):
+    from narrob_agent.narrate import batch
+
+    monkeypatch.setattr(batch, "PART_CHARS", 200)  # the parent decides; workers only annotate parts
+    story = tmp_path / "long.txt"
+    paragraphs = [f"Paragraph {k}: it thundered, and they heard the rain." for k in range(40)]
+    story.write_text("\n\n".join(paragraphs))
+    items = collect_inputs([str(story)])
+    (one,) = annotate_batch(items, plain_labels, fmt="jsonl", out_dir=tmp_path / "one", jobs=1)
+    (two,) = annotate_batch(items, plain_labels, fmt="jsonl", out_dir=tmp_path / "two", jobs=2)
+    assert one.error is None and two.error is None and one.sentences == two.sentences == 40
+    assert (tmp_path / "one" / "long.jsonl").read_text() == (tmp_path / "two" / "long.jsonl").read_text()
+    assert len(batch.split_for_workers(story.read_text())) > 5
