@@ -34,7 +34,7 @@ from narrob_agent.ontology import KnowledgeBase
 t1 = time.perf_counter()
 kb = KnowledgeBase(sys.argv[1])
 t2 = time.perf_counter()
-import owlready2.sparql  # owlready2 builds its SPARQL parser on first use
+kb.run_query("gestures_by_label", label="nothing")  # owlready2 builds its SPARQL parser on first use
 t3 = time.perf_counter()
 labels = kb.labels()
 t4 = time.perf_counter()
@@ -84,7 +84,9 @@ def _latency(fn, params, repeat: int = 1) -> tuple[float, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--gestures", type=int, default=5000)
-    parser.add_argument("--reasoner", action="store_true", help="Also time HermiT on the big KB (about a minute).")
+    parser.add_argument("--reasoner", type=int, default=0, metavar="N",
+                        help="Also time `kb check` (HermiT) on a KB of N gestures (at 5,000 it ran for "
+                             "more than 18 minutes without finishing).")
     args = parser.parse_args()
     rng = random.Random(7)
     from narrob_agent.ontology import KnowledgeBase
@@ -155,7 +157,7 @@ def main() -> None:
                 ["load, new process, from the quadstore snapshot (best of 3)", f"{load_s:.2f} s"],
                 ["python import of narrob_agent.ontology (owlready2), new process", f"{min(c['import_s'] for c in colds):.2f} s"],
                 ["load again in the same process (best of 3)", f"{min(warm):.2f} s"],
-                ["first SPARQL use in a process (owlready2 builds its SPARQL parser)",
+                ["first SPARQL query in a process (owlready2 builds its SPARQL parser)",
                  f"{min(c['sparql_import_s'] for c in colds):.2f} s"],
             ]),
             "",
@@ -172,10 +174,14 @@ def main() -> None:
         if args.reasoner:
             from narrob_agent.ontology.reasoning import check
 
+            small, _a, _s = _build(Path(tmp) / "small", args.reasoner, rng)
             t0 = time.perf_counter()
-            report = check(kb)
-            body += ["", f"`narrob kb check` at this size: HermiT {report.reasoner_s:.0f} s, "
-                         f"consistent={report.consistent}, whole check {time.perf_counter() - t0:.0f} s."]
+            report = check(small)
+            body += ["", f"`narrob kb check` on {args.reasoner:,} gestures: HermiT {report.reasoner_s:.1f} s "
+                         f"(consistent={report.consistent}), whole check {time.perf_counter() - t0:.1f} s. "
+                         "At 5,000 gestures (about 25,000 individuals with their labels, lemmas and "
+                         "recordings) HermiT ran for more than 18 minutes without finishing; "
+                         "use `kb check --no-reasoner` there."]
     write_section("ontology", "Ontology: the knowledge base at 5,000 gestures", "\n".join(body))
 
 

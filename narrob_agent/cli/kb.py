@@ -179,7 +179,7 @@ def export(ctx, ttl, output) -> None:
 
 
 @kb.command()
-@click.option("--no-reasoner", is_flag=True, help="Only the integrity checks (HermiT takes ~1 min at 5,000 gestures).")
+@click.option("--no-reasoner", is_flag=True, help="Only the integrity checks (HermiT takes ~25 s at 500 gestures, far longer beyond).")
 @click.pass_context
 def check(ctx, no_reasoner) -> None:
     """Run HermiT on the ontology and check every recording; exit 1 on a problem."""
