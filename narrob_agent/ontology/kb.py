@@ -30,7 +30,7 @@ from narrob_agent.ontology import names as _names
 from narrob_agent.ontology import storage
 from narrob_agent.ontology.lemmas import check_synset, lemma_and_sense
 from narrob_agent.ontology.queries import NAMED, PREFIXES, read_only
-from narrob_agent.ontology.schema import (EMOTION_CLASSES, KIND_CLASSES, ONTOLOGY_IRI, TYPE_CLASSES,
+from narrob_agent.ontology.schema import (KIND_CLASSES, ONTOLOGY_IRI, TYPE_CLASSES,
                                           build_schema)
 from narrob_agent.ontology.types import (CONCEPT_KINDS, EMOTIONS, GESTURE_TYPES, Concept,
                                          GestureInfo, LabelInfo)
@@ -880,8 +880,6 @@ def open_kb(path: str | os.PathLike[str] | None = None, *, lock_timeout_s: float
     folder = Path(path) if path is not None else storage.default_kb_dir()
     if folder.exists() and not folder.is_dir():
         raise NarrobError(f"{folder} is not a folder")
-    if folder.resolve() == storage.builtin_owl_dir().resolve() and path is None:
-        raise NarrobError("the per-user knowledge base may not be the built-in folder")
     if not (folder / storage.OWL_NAME).exists():
         if folder.exists() and not storage.is_empty_dir(folder):
             raise NarrobError(f"{folder} is not a knowledge base (no {storage.OWL_NAME}) and not empty")

@@ -117,3 +117,23 @@ def test_the_shipped_files_are_never_written(tmp_path: Path, monkeypatch):
     kb.save()
     assert open_kb().find(label="sob")[0].name == "CryGesture"
     assert {p: p.read_bytes() for p in shipped.rglob("*") if p.is_file()} == before
+
+
+def test_the_shipped_owl_is_plain_rdf_xml_with_declarations():
+    # What Protégé needs: RDF/XML any parser reads, an owl:Ontology, declared classes and properties.
+    import rdflib
+    from rdflib.namespace import OWL, RDF
+
+    graph = rdflib.Graph().parse(builtin_owl_dir() / "narrob.owl", format="xml")
+    ns = rdflib.Namespace("http://narrob.example.org/ontology/narrob.owl#")
+    assert (rdflib.URIRef("http://narrob.example.org/ontology/narrob.owl"), RDF.type, OWL.Ontology) in graph
+    for cls in ("Gesture", "IconicGesture", "Pose", "Recording", "Label", "Lemma", "Emotion", "Story",
+                "Character", "Place", "StoryObject", "StoryEvent", "JoyfulGesture"):
+        assert (ns[cls], RDF.type, OWL.Class) in graph, cls
+    for prop in ("hasRecording", "hasLabel", "hasLemma", "canExpress", "appearsIn", "locatedIn"):
+        assert (ns[prop], RDF.type, OWL.ObjectProperty) in graph, prop
+    for prop in ("fileName", "sha256", "durationSeconds", "frameCount", "source", "mirrored", "labelText",
+                 "evaluator", "createdAt", "lemmaText", "synsetId", "description"):
+        assert (ns[prop], RDF.type, OWL.DatatypeProperty) in graph, prop
+    assert (ns.joy, RDF.type, ns.Emotion) in graph
+    assert (ns.CryGesture, ns.canExpress, ns.sadness) in graph
