@@ -11,10 +11,13 @@ from typing import IO
 
 
 @contextlib.contextmanager
-def atomic_open(path: str | os.PathLike[str], mode: str = "w", encoding: str | None = "utf-8") -> Iterator[IO]:
+def atomic_open(path: str | os.PathLike[str], mode: str = "w", encoding: str | None = "utf-8",
+                fsync: bool = True) -> Iterator[IO]:
     """Open a temporary file beside ``path``; on a clean exit fsync it and ``os.replace`` it.
 
-    On an exception the temporary file is removed and ``path`` is left as it was.
+    On an exception the temporary file is removed and ``path`` is left as it was. With
+    ``fsync=False`` a reader still never sees a part, but a power cut may lose the new
+    content (for files rewritten very often, or when the caller syncs many files once).
     """
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
@@ -30,7 +33,8 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "w", encoding: str | N
         with os.fdopen(fd, mode, encoding=None if binary else encoding) as handle:
             yield handle
             handle.flush()
-            os.fsync(handle.fileno())
+            if fsync:
+                os.fsync(handle.fileno())
         os.replace(tmp, target)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
@@ -44,13 +48,13 @@ def _umask() -> int:
     return current
 
 
-def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
+def atomic_write_text(path: str | os.PathLike[str], text: str, fsync: bool = True) -> None:
     """Write ``text`` to ``path`` atomically (UTF-8)."""
-    with atomic_open(path, "w") as handle:
+    with atomic_open(path, "w", fsync=fsync) as handle:
         handle.write(text)
 
 
-def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
+def atomic_write_bytes(path: str | os.PathLike[str], data: bytes, fsync: bool = True) -> None:
     """Write ``data`` to ``path`` atomically."""
-    with atomic_open(path, "wb", encoding=None) as handle:
+    with atomic_open(path, "wb", encoding=None, fsync=fsync) as handle:
         handle.write(data)

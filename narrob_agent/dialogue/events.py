@@ -9,34 +9,14 @@ every turn, so a new process resumes a conversation where it stopped.
 
 from __future__ import annotations
 
-import contextlib
 import json
-import os
 import re
-import tempfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from narrob_agent.errors import NarrobError
+from narrob_agent.fileio import atomic_write_text
 
-
-def _replace_text(path: Path, text: str) -> None:
-    """Write atomically (temp file beside it + ``os.replace``) but without fsync.
-
-    A session log is rewritten after every turn; a reader or a killed process still sees
-    the old log or the new one, never a part. Only a power cut may lose the last turns, and
-    fsync per turn would cost several milliseconds (``fileio.atomic_write_text`` fsyncs).
-    """
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
 
 FORMAT = "narrob-session"
 VERSION = 1
@@ -217,7 +197,9 @@ class SessionStore:
         else:
             header = json.dumps({"format": FORMAT, "version": VERSION, "session": session_id})
             lines = [json.dumps(e.to_json(), ensure_ascii=False) for e in events]
-            _replace_text(path, "\n".join([header] + lines) + "\n")
+            # No fsync: the log is rewritten after every turn, and fsync would cost several
+            # milliseconds a turn; a reader or a killed process still never sees a part.
+            atomic_write_text(path, "\n".join([header] + lines) + "\n", fsync=False)
         self._saved[session_id] = (len(events), events[-1] if events else None)
 
     def sessions(self) -> list[str]:

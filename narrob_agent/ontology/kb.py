@@ -480,21 +480,12 @@ class KnowledgeBase:
         return file_name not in self._doomed and (self.recordings_dir / file_name).exists()
 
     def _coerce_recording(self, recording):
-        from narrob_agent.gestures.records import Recording, recording_from_json
+        from narrob_agent.gestures.records import Recording, load_recording
 
         if isinstance(recording, Recording):
             rec, origin = recording, "recording"
         else:
-            path = Path(recording)
-            try:
-                text = path.read_text(encoding="utf-8")
-            except FileNotFoundError:
-                raise NarrobError(f"{path}: no such recording") from None
-            except UnicodeDecodeError as exc:
-                raise NarrobError(f"{path}: byte {exc.start}: not UTF-8 text") from None
-            except OSError as exc:
-                raise NarrobError(f"{path}: cannot read ({exc.strerror})") from None
-            rec, origin = recording_from_json(text, path.name), path.name
+            rec, origin = load_recording(recording), Path(recording).name
         if rec.mode != 0:
             raise NarrobError(f"{origin}: a mode-1 record holds pose distances, not a gesture")
         if rec.frame_count < 2:

@@ -21,6 +21,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from narrob_agent.errors import NarrobError
+from narrob_agent.fileio import atomic_write_bytes
 from narrob_agent.paths import builtin_kb_dir, data_dir
 
 OWL_NAME = "narrob.owl"
@@ -80,16 +81,6 @@ def signature(path: Path) -> tuple[int, int, int] | None:
     return (st.st_ino, st.st_size, st.st_mtime_ns)
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-#: Files are readable by others as ordinary files are (mkstemp alone would make them private).
-_FILE_MODE = 0o666 & ~_umask()
-
-
 def fsync_dir(folder: Path) -> None:
     fd = os.open(folder, os.O_RDONLY)
     try:
@@ -103,19 +94,7 @@ def write_atomic(path: Path, data: bytes, fsync: bool = True) -> None:
 
     With ``fsync=False`` the caller syncs (once for many files) before relying on them.
     """
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.fchmod(fd, _FILE_MODE)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            if fsync:
-                os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
+    atomic_write_bytes(path, data, fsync=fsync)
 
 
 CACHE_DIR = ".cache"
