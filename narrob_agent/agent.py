@@ -237,7 +237,9 @@ class Agent:
                                       "last_lemma": lemma})
 
     def _do_StartNarration(self, session, action):
-        text = self.kb.story_text(action.story)
+        title, _, body = self.kb.story_text(action.story).partition("\n\n")
+        # The title line has no full stop; give it one so it is told as a sentence of its own.
+        text = _as_sentence(title) + "\n\n" + body
         said = []
         if self.annotator is None:
             said = [_as_sentence(p) for p in text.split("\n\n") if p.strip()]

@@ -69,6 +69,10 @@ def _label(item) -> str:
     return str(getattr(item, "name", item))
 
 
+#: Words that name no story in a request for one ("the storm one", "the story about ...").
+_TITLE_FILLER = frozenset("a an the one story tale about of please that with".split())
+
+
 class KBQueries:
     """Runs :data:`QUERIES` against a knowledge base (and WordNet for ``gloss``).
 
@@ -118,6 +122,12 @@ class KBQueries:
         for s in stories:  # "tell me cinderella" finds "Cinderella, or the Little Glass Slipper"
             if want in _label(s).casefold():
                 return [str(getattr(s, "name", s))]
+        # "the storm one", "the story about the kitten": every content word is in one title.
+        words = set(re.findall(r"[a-z']+", want)) - _TITLE_FILLER
+        if words:
+            hits = [s for s in stories if words <= set(re.findall(r"[a-z']+", _label(s).casefold()))]
+            if len(hits) == 1:
+                return [str(getattr(hits[0], "name", hits[0]))]
         return []
 
     # -- gestures -------------------------------------------------------------------------
