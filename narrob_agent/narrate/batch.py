@@ -20,8 +20,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from narrob_agent.errors import NarrobError
-from narrob_agent.fileio import atomic_write_text
-from narrob_agent.narrate.formats import FORMATS, SUFFIXES, render
+from narrob_agent.fileio import atomic_open
+from narrob_agent.narrate.formats import FORMATS, SUFFIXES, iter_render, render
 
 #: Files above this size are refused (a story is rarely more than a few MB).
 MAX_FILE_BYTES = 64 * 1024 * 1024
@@ -147,15 +147,8 @@ def _annotate_one(item: StoryInput, text: str | None, fmt: str, out_dir: str | N
         warning = None
         if text is None:
             text, warning = read_story(item)
-        annotations = _annotator().annotate_text(text, item.name) if text.strip() else []
-        rendered = render(annotations, fmt, source=item.name)
-        output = rendered
-        if out_dir is not None:
-            target = Path(out_dir) / (item.out_name + SUFFIXES[fmt])
-            atomic_write_text(target, rendered)
-            os.chmod(target, 0o666 & ~_UMASK)  # temp files are created 0600
-            output = str(target)
-        return FileResult(item.name, output, len(annotations), time.perf_counter() - t0, None, warning)
+        output, count = _write(_annotate_in_parts(text, item.name), item, fmt, out_dir)
+        return FileResult(item.name, output, count, time.perf_counter() - t0, None, warning)
     except NarrobError as exc:
         return FileResult(item.name, None, 0, time.perf_counter() - t0, str(exc))
     except Exception as exc:  # noqa: BLE001 - one bad file must not stop the batch
@@ -292,14 +285,47 @@ def _join_parts(item: StoryInput, parts: list, fmt: str, out_dir: str | None) ->
         return FileResult(item.name, None, 0, 0.0, f"{item.name}: {errors[0]}")
     annotations = [dataclasses.replace(a, index=i)
                    for i, a in enumerate(a for anns, _err in parts for a in anns)]
-    rendered = render(annotations, fmt, source=item.name)
-    output = rendered
-    if out_dir is not None:
-        target = Path(out_dir) / (item.out_name + SUFFIXES[fmt])
-        atomic_write_text(target, rendered)
-        os.chmod(target, 0o666 & ~_UMASK)
-        output = str(target)
-    return FileResult(item.name, output, len(annotations), time.perf_counter() - t0)
+    output, count = _write([annotations], item, fmt, out_dir)
+    return FileResult(item.name, output, count, time.perf_counter() - t0)
+
+
+def _annotate_in_parts(text: str, name: str) -> Iterator[list]:
+    """Annotations of ``text`` in consecutive lists; a large story part by part (paragraph
+    breaks), so that only one part's annotations are held at a time."""
+    if not text.strip():
+        return
+    annotator = _annotator()
+    if len(text) <= 2 * PART_CHARS:
+        yield annotator.annotate_text(text, name)
+        return
+    from narrob_agent.narrate.parsing import _shift
+
+    base = 0
+    for offset, part in split_for_workers(text):
+        anns = annotator.annotate_text(part, name)
+        yield [dataclasses.replace(a, index=base + i, sentence=_shift(a.sentence, offset))
+               for i, a in enumerate(anns)]
+        base += len(anns)
+
+
+def _write(chunks: Iterable[list], item: StoryInput, fmt: str, out_dir: str | None) -> tuple[str, int]:
+    """Render the annotation chunks; write them atomically, streamed, to the output folder and
+    return the path (or, without a folder, the text) and the number of sentences."""
+    count = 0
+    if out_dir is None:
+        pieces = []
+        for anns in chunks:
+            pieces.append(render(anns, fmt, source=item.name))
+            count += len(anns)
+        return "".join(pieces), count
+    target = Path(out_dir) / (item.out_name + SUFFIXES[fmt])
+    with atomic_open(target, "w") as handle:
+        for anns in chunks:
+            for piece in iter_render(anns, fmt, source=item.name):
+                handle.write(piece)
+            count += len(anns)
+    os.chmod(target, 0o666 & ~_UMASK)  # temporary files are created 0600
+    return str(target), count
 
 
 def _ensure_shared_caches(config) -> None:

@@ -9,12 +9,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+# The frozen types use __slots__: a 10 MB story holds about two million tokens.
+
 #: The six Ekman emotions, in the order used for score vectors everywhere in this package.
 EKMAN = ("anger", "disgust", "fear", "joy", "sadness", "surprise")
 NEUTRAL = "neutral"
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Token:
     """One word of a sentence.
 
@@ -33,7 +35,7 @@ class Token:
     end_char: int
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Sentence:
     """A sentence: its text (line breaks turned into spaces), offsets into the story and tokens."""
 
@@ -59,7 +61,7 @@ class Sentence:
         return kids
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class GestureTag:
     """A gesture triggered at one token.
 
@@ -79,7 +81,7 @@ class GestureTag:
     span_end: int = -1  # exclusive end token of a multi-word label match
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Mood:
     """The sentence's emotion: one of :data:`EKMAN` or ``neutral``, its weight in [0, 1]
     (the winning emotion's score; 0 for neutral) and all six scores."""
@@ -89,7 +91,7 @@ class Mood:
     scores: dict[str, float] = field(default_factory=dict)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class SentenceAnnotation:
     """What the narration reads: a sentence, its gestures (best first) and its mood."""
 

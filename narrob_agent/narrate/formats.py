@@ -13,7 +13,7 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 
 from narrob_agent.errors import NarrobError
@@ -104,9 +104,15 @@ def annotation_to_dict(ann: SentenceAnnotation, source: str | None = None) -> di
     return obj
 
 
+def iter_jsonl(annotations: Iterable[SentenceAnnotation], source: str | None = None) -> Iterator[str]:
+    """The lines of :func:`to_jsonl`, one at a time (for writing large stories)."""
+    for a in annotations:
+        yield json.dumps(annotation_to_dict(a, source), ensure_ascii=False) + "\n"
+
+
 def to_jsonl(annotations: Iterable[SentenceAnnotation], source: str | None = None) -> str:
     """One JSON object per line and sentence (see the module docstring)."""
-    return "".join(json.dumps(annotation_to_dict(a, source), ensure_ascii=False) + "\n" for a in annotations)
+    return "".join(iter_jsonl(annotations, source))
 
 
 def annotation_from_dict(obj: Mapping) -> SentenceAnnotation:
@@ -132,6 +138,15 @@ def read_jsonl(path: str | Path) -> list[SentenceAnnotation]:
             except (ValueError, KeyError, TypeError) as exc:
                 raise NarrobError(f"{path}:{number}: not an annotation line ({exc})") from None
     return out
+
+
+def iter_render(annotations: Sequence[SentenceAnnotation], fmt: str, source: str | None = None) -> Iterator[str]:
+    """Chunks of :func:`render`'s text (whole for ``paper`` and ``naoqi`` in blocks of sentences)."""
+    if fmt == "jsonl":
+        yield from iter_jsonl(annotations, source)
+        return
+    for i in range(0, len(annotations), 512):
+        yield render(annotations[i:i + 512], fmt, source)
 
 
 def render(annotations: Sequence[SentenceAnnotation], fmt: str, source: str | None = None) -> str:

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import functools
 import re
+import sys
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
@@ -173,8 +174,10 @@ def _spacy_sentences(doc) -> list[Sentence]:
     # sentences are cut from plain lists. Whitespace tokens (runs of spaces) carry no word:
     # they are dropped and the rest renumbered.
     rows = []
+    intern = sys.intern  # lemmas, tags and relations repeat: share one string object each
     for t in doc:
-        rows.append((t.text, t.lemma_, t.pos_, t.dep_, t.idx, t.head.i, t.is_space, t.is_sent_start))
+        rows.append((t.text, intern(t.lemma_), intern(t.pos_), intern(t.dep_), t.idx, t.head.i, t.is_space,
+                     t.is_sent_start))
     if not rows:
         return []
     starts = [k for k, r in enumerate(rows) if r[7] or k == 0] + [len(rows)]
@@ -193,7 +196,7 @@ def _spacy_sentences(doc) -> list[Sentence]:
                 head = rows[head][5]  # the head was a dropped space: climb to its head
                 hops += 1
             is_root = dep == "ROOT" or head == k or head not in index
-            label = "root" if is_root else _CLEAR_TO_UD.get(dep, dep.lower() or "dep")
+            label = "root" if is_root else _CLEAR_TO_UD.get(dep) or intern(dep.lower() or "dep")
             tokens.append(Token(n, word, lemma or word, pos, -1 if is_root else index[head], label,
                                 idx, idx + len(word)))
         start, end = tokens[0].start_char, tokens[-1].end_char
