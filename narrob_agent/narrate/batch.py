@@ -15,7 +15,7 @@ import multiprocessing as mp
 import os
 import sys
 import time
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -203,8 +203,7 @@ def labels_as_data(labels: Iterable) -> list[dict]:
 
 
 def annotate_batch(items: list[StoryInput], labels: Iterable, config=None, fmt: str = "jsonl",
-                   out_dir: str | Path | None = None, jobs: int = 1,
-                   on_result: Callable[[FileResult], None] | None = None) -> Iterator[FileResult]:
+                   out_dir: str | Path | None = None, jobs: int = 1) -> Iterator[FileResult]:
     """Annotate ``items``; yields one :class:`FileResult` per item, in input order.
 
     With ``out_dir`` each result is written to ``out_dir/<name><suffix>`` (atomically) by the
@@ -268,7 +267,7 @@ def annotate_batch(items: list[StoryInput], labels: Iterable, config=None, fmt: 
             elif kind == "file":
                 yield next(results)
             else:
-                yield _join_parts(plan[0], [next(results) for _ in range(plan[1])], fmt, out)
+                yield _join_parts(plan[0], (next(results) for _ in range(plan[1])), fmt, out)
 
 
 def _size(path: Path) -> int:
@@ -278,14 +277,29 @@ def _size(path: Path) -> int:
         return 0
 
 
-def _join_parts(item: StoryInput, parts: list, fmt: str, out_dir: str | None) -> FileResult:
+class _PartFailed(Exception):
+    pass
+
+
+def _join_parts(item: StoryInput, parts: Iterator, fmt: str, out_dir: str | None) -> FileResult:
+    """Write a large story's parts as they arrive (re-numbered); one failed part fails the
+    file, and the partly written temporary file is removed."""
     t0 = time.perf_counter()
-    errors = [err for _anns, err in parts if err]
-    if errors:
-        return FileResult(item.name, None, 0, 0.0, f"{item.name}: {errors[0]}")
-    annotations = [dataclasses.replace(a, index=i)
-                   for i, a in enumerate(a for anns, _err in parts for a in anns)]
-    output, count = _write([annotations], item, fmt, out_dir)
+
+    def chunks():
+        base = 0
+        for anns, err in parts:
+            if err:
+                raise _PartFailed(err)
+            yield [dataclasses.replace(a, index=base + i) for i, a in enumerate(anns)]
+            base += len(anns)
+
+    try:
+        output, count = _write(chunks(), item, fmt, out_dir)
+    except _PartFailed as exc:
+        for _rest in parts:  # keep the result stream in step for the files after this one
+            pass
+        return FileResult(item.name, None, 0, time.perf_counter() - t0, f"{item.name}: {exc}")
     return FileResult(item.name, output, count, time.perf_counter() - t0)
 
 
