@@ -26,51 +26,45 @@ def _sim():
 
 
 class _VideoHook:
-    """Renders the robot at each frame of the gesture (at most ``fps`` frames a second)."""
+    """Renders the robot at each frame of the gesture (at most ``fps`` frames a second).
+
+    Frames are encoded as they are rendered (a long gesture is never held in memory);
+    the video appears at ``path`` on :meth:`write`, and :meth:`abort` leaves no file.
+    """
 
     def __init__(self, path: str | None, fps: float = 30.0, width: int = 640, height: int = 480):
         self.path, self.fps, self.width, self.height = path, fps, width, height
-        self.frames: list = []
+        self.frames = 0
+        self._writer = None
         self._next_t = 0.0
+        if path is not None:
+            from narrob_agent.robot.video import VideoWriter
+
+            self._writer = VideoWriter(path, fps)
 
     def __call__(self, robot, t_s: float) -> None:
-        if self.path is None or t_s + 1e-9 < self._next_t:
+        if self._writer is None or t_s + 1e-9 < self._next_t:
             return
-        self.frames.append(robot.render(self.width, self.height))
+        self._writer.append(robot.render(self.width, self.height))
+        self.frames += 1
         self._next_t = t_s + 1.0 / self.fps
 
     def write(self) -> None:
-        if self.path is None:
+        if self._writer is None:
             return
-        if not self.frames:
-            raise NarrobError(f"{self.path}: no frames to write")
-        try:
-            from narrob_agent.robot.video import write_video
-        except ImportError:
-            write_video = _write_video
-        write_video(self.path, self.frames, self.fps)
-        click.echo(f"video: {self.path} ({len(self.frames)} frames)", err=True)
+        self._writer.close()
+        click.echo(f"video: {self.path} ({self.frames} frames)", err=True)
 
+    def abort(self) -> None:
+        if self._writer is not None:
+            self._writer.abort()
 
-def _write_video(path, frames, fps):
-    """Fallback MP4/GIF writer (imageio + imageio-ffmpeg), atomic."""
-    import os
-    import tempfile
-    from pathlib import Path
+    def __enter__(self) -> "_VideoHook":
+        return self
 
-    import imageio.v2 as imageio
-
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=target.suffix or ".mp4", dir=target.parent)
-    os.close(fd)
-    try:
-        imageio.mimwrite(tmp, frames, fps=fps)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, target)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    def __exit__(self, kind, exc, tb) -> None:
+        if kind is not None:
+            self.abort()
 
 
 @click.command("map")
@@ -119,7 +113,10 @@ def map_cmd(source_spec: str, output: str | None, mirror: bool, variant: str, fi
     if output:
         from narrob_agent.fileio import atomic_write_text
 
-        atomic_write_text(output, "".join(line + "\n" for line in lines))
+        try:
+            atomic_write_text(output, "".join(line + "\n" for line in lines))
+        except OSError as exc:
+            raise NarrobError(f"{output}: cannot write ({exc.strerror or exc})") from None
     click.echo(source.summary(), err=True)
 
 
@@ -140,8 +137,7 @@ def mimic(source_spec, mirror, record, video, variant, realtime, checkpoint_s, p
     from narrob_agent.gestures import GesturePipeline, SkeletonMapper, mimic as run_mimic, open_source
 
     source = open_source(source_spec)
-    hook = _VideoHook(video)
-    with _sim() as robot:
+    with _VideoHook(video) as hook, _sim() as robot:
         result = run_mimic(source, robot, mirror=mirror, record=record,
                            pipeline=GesturePipeline(SkeletonMapper(variant, pepper_offsets=pepper_offsets),
                                                     mirror=mirror),
@@ -201,8 +197,7 @@ def playback(recording, video, realtime) -> None:
     from narrob_agent.gestures import load_recording, playback as run_playback
 
     rec = load_recording(recording)
-    hook = _VideoHook(video)
-    with _sim() as robot:
+    with _VideoHook(video) as hook, _sim() as robot:
         result = run_playback(rec, robot, on_frame=hook if video else None, realtime=realtime)
         hook.write()
     click.echo(f"played {result.frames_played} frames over {result.duration_s:.2f} s; "

@@ -37,7 +37,8 @@ def _angles(text: str | None) -> dict[str, float]:
     for name, value in data.items():
         joints = resolve(name)
         values = value if isinstance(value, list) else [value]
-        if len(values) != len(joints) or not all(isinstance(v, (int, float)) for v in values):
+        if len(values) != len(joints) or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                                 for v in values):
             raise NarrobError(f"--angles: {name} takes {len(joints)} number(s) in radians, got {value!r}")
         pose.update(zip(joints, (float(v) for v in values)))
     return pose
@@ -93,7 +94,10 @@ def show(angles: str | None, png: Path, size: str, camera: str) -> None:
     with SimPepper(width=width, height=height) as robot:
         robot.reset(clamped)
         frame = robot.render(camera=None if camera == "free" else camera)
-    atomic_write_bytes(png, iio.imwrite("<bytes>", frame, extension=".png"))
+    try:
+        atomic_write_bytes(png, iio.imwrite("<bytes>", frame, extension=".png"))
+    except OSError as exc:
+        raise NarrobError(f"{png}: cannot write the picture ({exc.strerror or exc})") from None
     click.echo(f"wrote {png} ({width}x{height}) in {time.perf_counter() - start:.1f} s")
 
 

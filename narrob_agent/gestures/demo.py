@@ -17,6 +17,7 @@ and a little to the left at shoulder height; ``rest`` standing with the arms dow
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterator
 
 import numpy as np
@@ -24,6 +25,9 @@ import numpy as np
 from narrob_agent.errors import NarrobError
 from narrob_agent.gestures.arm import BodySize, head_quaternions, skeleton_from_directions
 from narrob_agent.gestures.skeleton import J, SkeletonFrame
+
+#: The longest performance made at once (an hour at 30 frames/s is 108,000).
+MAX_FRAMES = 5_000_000
 
 _REST_U = np.array([0.05, 0.12, -1.0])     # left arm; the right arm mirrors Y
 _REST_F = np.array([0.45, 0.05, -0.9])
@@ -112,8 +116,13 @@ def performer_arrays(name: str, duration_s: float = 4.0, fps: float = 30.0, seed
     position confidence (n, 15), orientation confidence (n, 15)."""
     if name not in PERFORMERS:
         raise NarrobError(f"demo performer {name!r}: known performers are {', '.join(PERFORMERS)}")
-    if not (duration_s > 0 and fps > 0):
+    if not (duration_s > 0 and fps > 0 and math.isfinite(duration_s) and math.isfinite(fps)):
         raise NarrobError("demo performer: duration_s and fps must be positive")
+    if duration_s * fps > MAX_FRAMES:
+        raise NarrobError(f"demo performer: {duration_s:g} s at {fps:g} frames/s is more than "
+                          f"{MAX_FRAMES:,} frames")
+    if not (noise_m >= 0 and math.isfinite(noise_m) and 0 <= spike_rate <= 1):
+        raise NarrobError("demo performer: noise_m must be at least 0 and spike_rate in [0, 1]")
     rng = np.random.default_rng(seed)
     n = max(1, int(round(duration_s * fps)))
     t = np.arange(n) / fps

@@ -223,13 +223,16 @@ class Limiter:
         hold = self.rest if self._last is None else self._last
         want = np.where(np.isfinite(want), want, hold)
         cmd = np.clip(want, self.lower, self.upper)
+        t_s = float(t_s)
+        if not np.isfinite(t_s):  # no usable time: no time has passed, the joints stay
+            t_s = self._t if self._t is not None else 0.0
         if self._last is not None:
-            dt = 1.0 / 30.0 if self._t is None else max(float(t_s) - self._t, 0.0)
+            dt = 1.0 / 30.0 if self._t is None else max(t_s - self._t, 0.0)
             reach = self.max_speed * dt
             limited = np.clip(cmd, self._last - reach, self._last + reach)
             self.clipped_ += int(np.count_nonzero(limited != cmd))
             cmd = limited
-        self._last, self._t = cmd, float(t_s)
+        self._last, self._t = cmd, t_s
         return cmd.copy()
 
     def run(self, times_s: np.ndarray, targets: np.ndarray) -> np.ndarray:
@@ -239,6 +242,11 @@ class Limiter:
         until one passes unlimited again (same result as :meth:`step`).
         """
         times = np.asarray(times_s, dtype=float)
+        if not np.isfinite(times).all():  # as step(): a frame without a usable time takes the last one
+            ok = np.isfinite(times)
+            idx = np.maximum.accumulate(np.where(ok, np.arange(len(times)), -1))
+            before = self._t if self._t is not None else 0.0
+            times = np.where(idx >= 0, times[np.maximum(idx, 0)], before)
         want = np.asarray(targets, dtype=float).reshape(len(times), len(self.names))
         n, i, parts = len(times), 0, []
         while i < n:

@@ -15,6 +15,7 @@ the previous one or a complete new one.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -270,7 +271,11 @@ def pose(source, robot: Robot, *, target: Mapping[str, float] | None = None, mir
         unknown = set(thresholds) - set(ERROR_FIELDS)
         if unknown:
             raise NarrobError(f"pose thresholds: unknown parts {sorted(unknown)}; parts are {', '.join(ERROR_FIELDS)}")
-        limits.update({k: float(v) for k, v in thresholds.items()})
+        for part, value in thresholds.items():
+            value = float(value)
+            if not (math.isfinite(value) and 0.0 <= value <= 1.0):
+                raise NarrobError(f"pose threshold {part}: {value!r} must be a distance in [0, 1]")
+            limits[part] = value
     limit_vec = np.array([limits[k] for k in ERROR_FIELDS])
     _send(robot, shown)
     robot.step(show_s, realtime=realtime)

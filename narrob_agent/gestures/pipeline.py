@@ -105,8 +105,9 @@ class GesturePipeline:
         self.reset()
         positions_m = np.array(positions_m, dtype=float)
         times_s = np.asarray(times_s, dtype=float)
-        if self.despiker.spike_threshold is not None and len(positions_m):
-            usable = part_valid(positions_m, position_confidence).all(-1)
+        usable = part_valid(positions_m, position_confidence).all(-1) \
+            if self.despiker.spike_threshold is not None and len(positions_m) else np.zeros(0, bool)
+        if usable.any():  # only frames with every joint usable are despiked, as in streaming
             positions_m[usable] = self.despiker.clean_batch(
                 times_s[usable], positions_m[usable].reshape(-1, 45)).reshape(-1, 15, 3)
         mapped = self.mapper.map_frames(positions_m, quaternions, position_confidence, orientation_confidence)

@@ -309,7 +309,10 @@ def recording_from_json(text: str, name: str = "<recording>") -> Recording:
 def save_recording(rec: Recording, path: str | os.PathLike[str]) -> Path:
     """Write ``rec`` to ``path`` atomically; returns the path."""
     target = Path(path)
-    atomic_write_text(target, recording_to_json(rec))
+    try:
+        atomic_write_text(target, recording_to_json(rec))
+    except OSError as exc:
+        raise NarrobError(f"{target}: cannot write the recording ({exc.strerror or exc})") from None
     return target
 
 

@@ -83,6 +83,15 @@ class SkeletonSource:
         self.truncated_bytes = 0
 
     def __iter__(self) -> Iterator[SkeletonFrame]:
+        try:
+            for frame in self._read():
+                yield frame
+        except UnicodeDecodeError as exc:
+            raise NarrobError(f"source {self.spec!r}: byte {exc.start}: not UTF-8 text") from None
+        except OSError as exc:
+            raise NarrobError(f"source {self.spec!r}: cannot read ({exc.strerror or exc})") from None
+
+    def _read(self) -> Iterator[SkeletonFrame]:
         for frame in self._frames:
             self.frames_read += 1
             if not frame.tracked:
@@ -239,6 +248,8 @@ def _jsonl_frames(path: Path) -> Iterator[SkeletonFrame]:
                 obj = json.loads(line)
             except json.JSONDecodeError as exc:
                 raise NarrobError(f"{where} column {exc.colno}: {exc.msg}") from None
+            except RecursionError:
+                raise NarrobError(f"{where}: JSON nested too deeply") from None
             if not isinstance(obj, dict):
                 raise NarrobError(f"{where}: a frame must be a JSON object")
             t = obj.get("t_s")
@@ -254,8 +265,10 @@ def _jsonl_frames(path: Path) -> Iterator[SkeletonFrame]:
                 if isinstance(raw, list) else raw
             pos = _json_array("positions_m", raw, (15, 3), where)
             quat = _json_array("quaternions", obj["quaternions"], (15, 4), where) if "quaternions" in obj else None
-            conf = _json_array("position_confidence", [np.nan if v is None else v for v in
-                                                       obj["position_confidence"]], (15,), where) \
+            raw_conf = obj.get("position_confidence")
+            if isinstance(raw_conf, list):  # null: a joint without a confidence counts as untracked
+                raw_conf = [np.nan if v is None else v for v in raw_conf]
+            conf = _json_array("position_confidence", raw_conf, (15,), where) \
                 if "position_confidence" in obj else None
             oconf = _json_array("orientation_confidence", obj["orientation_confidence"], (15,), where) \
                 if "orientation_confidence" in obj else None
@@ -308,7 +321,9 @@ def _state_conf(states: np.ndarray) -> np.ndarray:
 def _kinect_frames(path: Path, sep: str | None, joints: int, index: np.ndarray, tick_s: float):
     # Each joint is x, y, z and a tracking state; files with x, y, z only are read as tracked.
     first = None
-    for _lineno, row in _number_rows(path, sep, (1 + joints * 4, 1 + joints * 3)):
+    for lineno, row in _number_rows(path, sep, (1 + joints * 4, 1 + joints * 3)):
+        if not math.isfinite(row[0]):
+            raise NarrobError(f"{path.name}: line {lineno}: timestamp {float(row[0])!r} is not a finite number")
         first = row[0] if first is None else first
         width = 4 if len(row) == 1 + joints * 4 else 3
         values = row[1:].reshape(joints, width)

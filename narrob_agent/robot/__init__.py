@@ -4,7 +4,7 @@
 - :mod:`~narrob_agent.robot.base`: the :class:`Robot` interface everything else drives.
 - :mod:`~narrob_agent.robot.sim`: :class:`SimPepper`, Pepper in MuJoCo (``pepper.xml``).
 - :mod:`~narrob_agent.robot.kinematics`: :func:`forward_kinematics` from the same model.
-- :mod:`~narrob_agent.robot.video`: :func:`write_video` (MP4, GIF) and :func:`record`.
+- :mod:`~narrob_agent.robot.video`: :func:`write_video` (MP4, GIF), :class:`VideoWriter`, :func:`record`.
 - :mod:`~narrob_agent.robot.demo`: the built-in motion of ``narrob demo``.
 
 Importing this package is cheap: the names that need MuJoCo (``SimPepper``,
@@ -31,6 +31,7 @@ _LAZY = {
     "forward_kinematics": "narrob_agent.robot.kinematics",
     "forward_kinematics_batch": "narrob_agent.robot.kinematics",
     "write_video": "narrob_agent.robot.video",
+    "VideoWriter": "narrob_agent.robot.video",
     "record": "narrob_agent.robot.video",
 }
 

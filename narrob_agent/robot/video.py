@@ -4,7 +4,8 @@
 yuv420p, through imageio-ffmpeg's bundled ffmpeg; frames of odd size are padded by one
 pixel), ``.gif`` a looping GIF (Pillow). It writes atomically: frames go to a temporary
 file in the same folder, which keeps the real suffix so imageio picks the format, and
-``os.replace`` puts it in place only when the video is complete.
+``os.replace`` puts it in place only when the video is complete. :class:`VideoWriter` does the
+same frame by frame, for callers that make frames as they go (mimic, playback).
 """
 
 from __future__ import annotations
@@ -23,48 +24,115 @@ from narrob_agent.robot.base import Robot
 SUFFIXES: tuple[str, ...] = (".mp4", ".gif")
 
 
+class VideoWriter:
+    """An MP4 or GIF being written frame by frame; it appears at ``path`` only on :meth:`close`.
+
+    ``append`` encodes each frame at once (nothing is held in memory); :meth:`abort` (or
+    leaving a ``with`` block by an exception) removes the partial file and leaves ``path``
+    as it was.
+
+    Raises:
+        NarrobError: an unknown suffix, a bad frame rate, a frame of the wrong type or
+            size, no frames at close, or a file that cannot be written.
+    """
+
+    def __init__(self, path: str | os.PathLike[str], fps: float):
+        import imageio.v2 as imageio
+
+        self.path = target = Path(path)
+        self.suffix = suffix = target.suffix.lower()
+        if suffix not in SUFFIXES:
+            raise NarrobError(f"{target}: unknown video type {target.suffix!r}; use {' or '.join(SUFFIXES)}")
+        if isinstance(fps, bool) or not (isinstance(fps, (int, float)) and 0 < fps <= 240):
+            raise NarrobError(f"{target}: frame rate {fps!r} must be in (0, 240] frames per second")
+        self.fps = fps
+        self.count, self._shape = 0, None
+        try:
+            target.parent.mkdir(parents=True, exist_ok=True)
+            fd, self._tmp = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=suffix, dir=target.parent)
+            os.close(fd)
+        except OSError as exc:
+            raise NarrobError(f"{target}: cannot write the video ({exc.strerror or exc})") from None
+        try:
+            if suffix == ".mp4":
+                self._writer = imageio.get_writer(self._tmp, format="FFMPEG", fps=fps, codec="libx264",
+                                                  pixelformat="yuv420p", macro_block_size=1,
+                                                  ffmpeg_log_level="error")
+            else:
+                self._writer = imageio.get_writer(self._tmp, format="GIF", duration=1000.0 / fps, loop=0)
+        except BaseException:
+            self._remove()
+            raise
+        self._open = True
+
+    def append(self, frame: np.ndarray) -> None:
+        """Encode one H x W x 3 uint8 frame (the same size as the first)."""
+        try:
+            self._shape = _check_frame(self.path, self.count, frame, self._shape)
+            self._writer.append_data(_even(frame) if self.suffix == ".mp4" else frame)
+        except OSError as exc:  # the disk filled up, the encoder died
+            self.abort()
+            raise NarrobError(f"{self.path}: cannot write the video ({exc.strerror or exc})") from None
+        except BaseException:
+            self.abort()
+            raise
+        self.count += 1
+
+    def close(self) -> int:
+        """Finish the file and put it at ``path``; return the number of frames."""
+        if not self._open:
+            return self.count
+        self._open = False
+        try:
+            self._writer.close()
+            if self.count == 0:
+                raise NarrobError(f"{self.path}: no frames to write")
+            os.chmod(self._tmp, 0o666 & ~_umask())  # mkstemp makes it private; a video is for sharing
+            os.replace(self._tmp, self.path)
+        except OSError as exc:
+            self._remove()
+            raise NarrobError(f"{self.path}: cannot write the video ({exc.strerror or exc})") from None
+        except BaseException:
+            self._remove()
+            raise
+        return self.count
+
+    def abort(self) -> None:
+        """Stop writing and remove the partial file; ``path`` is left as it was."""
+        if not self._open:
+            return
+        self._open = False
+        with contextlib.suppress(Exception):
+            self._writer.close()  # not ``with writer``: imageio closes a writer on a clean exit only
+        self._remove()
+
+    def _remove(self) -> None:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(self._tmp)
+
+    def __enter__(self) -> "VideoWriter":
+        return self
+
+    def __exit__(self, kind, exc, tb) -> None:
+        if kind is None:
+            self.close()
+        else:
+            self.abort()
+
+
 def write_video(path: str | os.PathLike[str], frames: Iterable[np.ndarray], fps: float) -> int:
     """Write ``frames`` (each H x W x 3 uint8, all the same size) to ``path``; return their count.
+
+    Frames are encoded as they come (an iterator is never held in memory whole).
 
     Raises:
         NarrobError: an unknown suffix, a bad frame rate, no frames, or a frame of the wrong
             type or size. ``path`` is then left as it was.
     """
-    import imageio.v2 as imageio
-
-    target = Path(path)
-    suffix = target.suffix.lower()
-    if suffix not in SUFFIXES:
-        raise NarrobError(f"{target}: unknown video type {target.suffix!r}; use {' or '.join(SUFFIXES)}")
-    if not (isinstance(fps, (int, float)) and 0 < fps <= 240):
-        raise NarrobError(f"{target}: frame rate {fps!r} must be in (0, 240] frames per second")
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=suffix, dir=target.parent)
-    os.close(fd)
-    count, shape = 0, None
-    try:
-        if suffix == ".mp4":
-            writer = imageio.get_writer(tmp, format="FFMPEG", fps=fps, codec="libx264",
-                                        pixelformat="yuv420p", macro_block_size=1,
-                                        ffmpeg_log_level="error")
-        else:
-            writer = imageio.get_writer(tmp, format="GIF", duration=1000.0 / fps, loop=0)
-        try:
-            for frame in frames:
-                shape = _check_frame(target, count, frame, shape)
-                writer.append_data(_even(frame) if suffix == ".mp4" else frame)
-                count += 1
-        finally:  # not ``with writer``: imageio closes a writer on a clean exit only
-            writer.close()
-        if count == 0:
-            raise NarrobError(f"{target}: no frames to write")
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes it private; a video is for sharing
-        os.replace(tmp, target)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
-    return count
+    with VideoWriter(path, fps) as writer:
+        for frame in frames:
+            writer.append(frame)
+    return writer.count
 
 
 def record(robot: Robot, seconds: float, fps: float = 30.0,

@@ -98,3 +98,60 @@ def test_mimic_video(tmp_path):
     video = tmp_path / "wave.mp4"
     out = _run("mimic", "--source", "demo:wave", "--video", str(video))
     assert out.exit_code == 0 and video.stat().st_size > 1000
+
+
+def _error(*args):
+    result = CliRunner().invoke(main, list(args))
+    assert result.exit_code == 2, (args, result.output, result.exception)
+    assert result.output.startswith("error: ") and result.output.count("\n") == 1, result.output
+    return result.output
+
+
+def test_unreadable_sources_and_unwritable_outputs_are_one_line_errors(tmp_path):
+    (tmp_path / "folder").mkdir()
+    binary = tmp_path / "noise.csv"
+    binary.write_bytes(bytes(range(128, 256)) * 8)
+    blocker = tmp_path / "a-file"
+    blocker.write_text("x")
+    for scheme in ("kinect2", "kinect1", "jsonl", "nite"):
+        assert "cannot read" in _error("map", "--source", f"{scheme}:{tmp_path / 'folder'}")
+    assert "not UTF-8" in _error("map", "--source", f"kinect2:{binary}")
+    assert "cannot write" in _error("map", "--source", "demo:wave", "-o", str(blocker / "out.jsonl"))
+    assert "cannot write the recording" in _error("mimic", "--source", "demo:wave?duration_s=0.5",
+                                                  "--record", str(blocker / "r.json"))
+    assert "cannot write the video" in _error("mimic", "--source", "demo:wave?duration_s=0.5",
+                                              "--video", str(blocker / "v.mp4"))
+    assert {p.name for p in tmp_path.iterdir()} == {"folder", "noise.csv", "a-file"}  # nothing half-written
+
+
+def test_non_finite_kinect_timestamps_are_refused(tmp_path):
+    row = ",".join(["1000"] + ["0.1,0.2,2.0,2"] * 25) + ","
+    csv = tmp_path / "k.csv"
+    csv.write_text(row + "\n" + row.replace("1000", "nan", 1) + "\n")
+    assert "k.csv: line 2: timestamp nan is not a finite number" in _error("map", "--source", f"kinect2:{csv}")
+
+
+def test_a_file_of_untracked_frames_maps_to_the_rest_pose(tmp_path):
+    lines = tmp_path / "one.jsonl"
+    lines.write_text('{"t_s": 0, "joints": {"HEAD": [0, 1, 2]}}\n{"t_s": 0.1, "joints": {}}\n')
+    rows = _rows(_run("map", "--source", f"jsonl:{lines}").output)
+    assert [r["tracked"] for r in rows] == [False, False]
+    _check_limits(rows)
+
+
+def test_hostile_json_lines_and_demo_options_are_refused(tmp_path):
+    deep = tmp_path / "deep.jsonl"
+    deep.write_text("[" * 100000 + "\n")
+    assert "nested too deeply" in _error("map", "--source", f"jsonl:{deep}")
+    scalar = tmp_path / "conf.jsonl"
+    scalar.write_text(json.dumps({"t_s": 0, "positions_m": [[0.1, 0.2, 2.0]] * 15, "position_confidence": 5}) + "\n")
+    assert "position_confidence has shape ()" in _error("map", "--source", f"jsonl:{scalar}")
+    assert "more than 5,000,000 frames" in _error("map", "--source", "demo:wave?duration_s=1e9")
+    for option in ("fps=inf", "noise_m=-1", "spike_rate=2"):
+        _error("map", "--source", f"demo:wave?{option}")
+
+
+def test_pose_thresholds_must_be_distances():
+    for value in ("nan", "-0.1", "inf", "2"):
+        assert "must be a distance in [0, 1]" in _error("pose", "--source", "demo:t-pose",
+                                                         "--threshold", f"Error_Head={value}")

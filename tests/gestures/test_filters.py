@@ -121,3 +121,14 @@ def test_clean_batch_equals_streaming():
     stream = np.stack([f.clean(ti, yi) for ti, yi in zip(t, y)])
     assert np.array_equal(batch, stream) and f.spikes_ == 3
     assert batch[50, 0] == pytest.approx(y[49, 0])
+
+
+def test_limiter_survives_frames_without_a_usable_time():
+    rng = np.random.default_rng(3)
+    times = np.array([np.nan, 0.033, 0.066, np.nan, 0.1, np.inf, 0.2])
+    targets = rng.uniform(-3, 3, (len(times), 12))
+    streaming = Limiter(RECORD_JOINTS)
+    one_by_one = np.stack([streaming.step(t, v) for t, v in zip(times, targets)])
+    batch = Limiter(RECORD_JOINTS).run(times, targets)
+    assert np.isfinite(one_by_one).all() and np.array_equal(one_by_one, batch)
+    assert np.array_equal(one_by_one[3], one_by_one[2])  # no time passed: the joints stayed

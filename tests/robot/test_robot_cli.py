@@ -55,3 +55,17 @@ def test_demo_writes_a_video_and_says_where(tmp_path):
     mp4 = tmp_path / "robot-demo.mp4"
     assert run("robot", "demo", "--video", str(mp4), "--fps", "4", "--size", "96x72").exit_code == 0
     assert mp4.stat().st_size > 1000
+
+
+def test_show_refuses_booleans_and_reports_an_unwritable_path(tmp_path):
+    result = CliRunner().invoke(main, ["robot", "show", "--angles", '{"HeadYaw": true}', "--png",
+                                       str(tmp_path / "x.png")])
+    assert result.exit_code == 2 and "HeadYaw takes 1 number(s)" in result.output
+    blocker = tmp_path / "a-file"
+    blocker.write_text("x")
+    for args in (["robot", "show", "--png", str(blocker / "x.png"), "--size", "64x48"],
+                 ["robot", "demo", "--video", str(blocker / "x.gif"), "--fps", "2", "--size", "32x32"]):
+        result = CliRunner().invoke(main, args)
+        assert result.exit_code == 2, result.output
+        assert result.output.startswith("error: ") and "cannot write" in result.output
+        assert result.output.count("\n") == 1

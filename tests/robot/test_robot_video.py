@@ -101,3 +101,23 @@ def test_record_calls_on_frame_then_renders_then_steps():
     assert [t for t, _ in calls] == [0.0, 0.1, 0.2, 0.3, 0.4]
     assert all(abs(t - robot_time) < 0.002 for t, robot_time in calls)  # t is the robot's time
     assert not np.array_equal(frames[0], frames[-1])  # the head turned
+
+
+def test_video_writer_encodes_frame_by_frame_and_appears_only_on_close(tmp_path):
+    from narrob_agent.robot.video import VideoWriter
+
+    path = tmp_path / "live.gif"
+    with VideoWriter(path, 10) as writer:
+        for frame in _frames(5):
+            writer.append(frame)
+        assert not path.exists()  # only the temporary file so far
+    assert writer.count == 5 and len(_read(path)) == 5
+    writer = VideoWriter(path, 10)
+    writer.append(next(_frames(1)))
+    with pytest.raises(NarrobError, match="frame 1 is"):
+        writer.append(np.zeros((8, 8, 3), np.uint8))  # a wrong size aborts the file
+    assert len(_read(path)) == 5  # the old video stays
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["live.gif"]
+    with pytest.raises(NarrobError, match="no frames"):
+        VideoWriter(tmp_path / "empty.mp4", 10).close()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["live.gif"]
