@@ -34,6 +34,7 @@ QUERIES: dict[str, tuple[str, ...]] = {
     "concept_kind": ("text",),
     "concept_story": ("text",),
     "related": ("text",),
+    "events": ("text",),
     "characters": ("story",),
     "places": ("story",),
     "objects": ("story",),
@@ -49,6 +50,19 @@ def query_names() -> dict[str, tuple[str, ...]]:
 
 _ARTICLES = re.compile(r"^(?:the|a|an|this|that|these|those|your|my|our|his|her|their)\s+", re.I)
 _MAX_ROWS = 50
+#: Which concept a few words mean first: a character, place or thing before an event, and an
+#: event before a whole story.
+_KIND_RANK = {"Character": 0, "Place": 0, "Object": 0, "Event": 1, "Story": 2}
+#: Whose description a phrase most likely names: "the silver bell" is a thing the red ribbon
+#: carries before it is part of Milo's portrait.
+_DESCRIBED_RANK = {"Object": 0, "Place": 1, "Character": 2, "Event": 3, "Story": 4}
+_WORD_RE = re.compile(r"[^\W_]+(?:'[^\W_]+)*")
+
+
+def _words(text: str) -> list[str]:
+    """Case-folded words without possessives: "the Cobbler's shop" -> [the, cobbler, shop]
+    (the dialogue's normaliser drops the 's too)."""
+    return [re.sub(r"'s$", "", w) for w in _WORD_RE.findall(text.casefold().replace("\u2019", "'"))]
 
 
 def strip_article(text: str) -> str:
@@ -187,8 +201,13 @@ class KBQueries:
 
     # -- concepts -------------------------------------------------------------------------
     def _concept(self, text):
-        """The concept a user means: its label or name, with or without articles, or the
-        one concept whose label holds all the words ("the kitten" -> "Milo the kitten")."""
+        """The concept a user means: its label or name, with or without articles; else the
+        one concept whose label holds all the words; with "the", the best of several such
+        concepts (characters, places and things before events and stories, then the fewest
+        other words: "the castle" -> "Greywater Castle", not "The Storm at Greywater Castle");
+        else the story the words name ("the kitten story"); else, for "the" and two words or
+        more, the one thing whose description holds them ("the silver bell" -> "the red
+        ribbon")."""
         if self.kb is None:
             return None
         bare = strip_article(text)
@@ -200,13 +219,39 @@ class KBQueries:
                 return found
         if self._all_concepts is None:
             self._all_concepts = list(self.kb.concepts())
-        want = bare.casefold().split()
-        exact = [c for c in self._all_concepts if strip_article(c.label).casefold().split() == want]
+        want = _words(bare)
+        if not want:
+            return None
+        exact = [c for c in self._all_concepts if _words(strip_article(c.label)) == want]
         if exact:
             return exact[0]
-        partial = [c for c in self._all_concepts
-                   if all(w in strip_article(c.label).casefold().split() for w in want)]
-        return partial[0] if len(partial) == 1 else None
+        partial = []
+        for c in self._all_concepts:
+            label = _words(strip_article(c.label))
+            if set(want) <= set(label):
+                partial.append((_KIND_RANK.get(c.kind, 1), len(label) - len(want), c))
+        # "the castle" means one thing of the stories; a bare "castle" or "a kitten" is the
+        # general word while several labels hold it (WordNet's gloss answers it).
+        definite = re.match(r"(?i)the\s", text.strip()) is not None
+        if len(partial) == 1:
+            return partial[0][2]
+        if partial and definite:
+            partial.sort(key=lambda t: t[:2])
+            if partial[0][:2] != partial[1][:2]:
+                return partial[0][2]
+        if partial:
+            return None
+        story = self.q_story(text)  # "the kitten story" -> The Kitten Who Got Lost
+        if story:
+            return self.kb.concept(story[0])
+        if definite and len(want) >= 2:
+            phrase = f" {' '.join(want)} "
+            hits = sorted(((_DESCRIBED_RANK.get(c.kind, 5), c.name, c) for c in self._all_concepts
+                           if phrase in f" {' '.join(_words(c.description or ''))} "),
+                          key=lambda t: t[:2])
+            if hits and (len(hits) == 1 or hits[0][0] != hits[1][0]):
+                return hits[0][2]
+        return None
 
     def q_concept(self, text):
         c = self._concept(text)
@@ -237,13 +282,35 @@ class KBQueries:
             out.append(other.label if other is not None else name)
         return out
 
+    def q_events(self, text):
+        """What happens in a story, or to a character, place or thing: the descriptions of
+        its events in the story's order, as one text ("what happened to Milo?")."""
+        c = self._concept(text)
+        if c is None:
+            return []
+        if c.kind == "Event":
+            events = [c]
+        else:
+            story = c if c.kind == "Story" else (self.kb.concept(c.story) if c.story else None)
+            order = list(story.related) if story is not None else list(c.related)
+            events = [e for e in (self.kb.concept(n) for n in order) if e is not None and e.kind == "Event"]
+            if c.kind != "Story":
+                events = [e for e in events if e.name in c.related or c.name in e.related]
+        texts = [e.description.strip() for e in events if e.description and e.description.strip()]
+        return [" ".join(t if t.endswith((".", "!", "?")) else t + "." for t in texts)] if texts else []
+
     def _kind(self, kind, story):
         if self.kb is None:
             return []
         want = strip_article(story).casefold()
+        # "the kitten story", "the storm one": the story as a request for it would find it.
+        chosen = self.q_story(story) if want else []
         rows = []
         for c in self.kb.concepts(kind):
-            if want:
+            if chosen:
+                if str(c.story) != chosen[0]:
+                    continue
+            elif want:
                 parent = self.kb.concept(c.story) if c.story else None
                 names = {str(c.story).casefold()} | ({parent.label.casefold()} if parent else set())
                 if not any(want == n or want in n for n in names):

@@ -43,3 +43,27 @@ def test_limit_and_as_set_predicates(queries):
         '<param name="emotion">sadness</param></query>|<get name="g_count"/></template></category></aiml>',
         queries=query_names()), query=queries)
     assert e.turn("s", "sad").reply == "cry|1"
+
+
+def test_the_names_one_thing_of_the_stories(queries):
+    """With "the", the character, place or thing wins over a story or event that holds the
+    same words; a bare word held by several labels stays ambiguous (the gloss answers it)."""
+    assert queries("concept_label", {"text": "the castle"}) == ["Greywater Castle"]
+    assert queries("concept_label", {"text": "castle"}) == []
+    assert queries("concept_label", {"text": "the shoe"}) == ["the magic silver shoe"]
+    assert queries("concept_label", {"text": "the magic shoe"}) == ["the magic silver shoe"]
+    assert queries("concept_label", {"text": "cobbler shop"}) == ["the cobbler's shop"]  # 's dropped
+    assert queries("concept_label", {"text": "the silver bell"}) == ["the red ribbon"]  # a description
+    assert queries("concept_label", {"text": "silver bell"}) == []
+    assert queries("concept_label", {"text": "the kitten story"}) == ["The Kitten Who Got Lost"]
+    assert queries("concept_label", {"text": "the dragon"}) == []
+
+
+def test_events_and_characters_of_a_story_named_loosely(queries):
+    milo = queries("events", {"text": "milo"})
+    assert len(milo) == 1 and milo[0].startswith("Milo chases a butterfly") and "Sam calls" in milo[0]
+    assert queries("events", {"text": "the storm"}) == ["Thunder and wind in the night, and the lake rising up the hill."]
+    assert queries("events", {"text": "LostKitten"}) == milo
+    assert queries("events", {"text": "the dragon"}) == []
+    assert queries("characters", {"story": "the kitten story"}) == ["Grandma Nell", "Milo the kitten", "Sam", "the old owl"]
+    assert queries("places", {"story": "the storm one"})[0] in {"the forest road", "the great hall", "Greywater Castle"}
