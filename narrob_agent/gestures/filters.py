@@ -138,27 +138,39 @@ class LineOfBestFit:
         return out
 
     def _jump_flags(self, times: np.ndarray, vals: np.ndarray) -> np.ndarray:
-        """(n,) True where a sample strays from the line through the raw samples before it."""
+        """(n,) True where a sample strays from the line through the raw samples before it.
+
+        The line's value at ``t_i`` is a weighted sum of the window's samples, with weights
+        from the times alone: ``1/c + (t_j - tm)(t_i - tm) / var``. Times are taken relative
+        to ``t_i``, so long recordings lose no precision (running sums of t^2 would).
+        """
         n, k = len(times), self.k
-        t = times - times[0]
-        c = lambda a: np.concatenate([np.zeros((1,) + a.shape[1:]), np.cumsum(a, 0)])  # noqa: E731
-        st, stt, sy, sty = c(t), c(t * t), c(vals), c(t[:, None] * vals)
-        hi = np.arange(2, n)                          # sample i is checked against samples [i-k, i)
-        lo = np.maximum(hi - k, 0)
-        cnt = (hi - lo).astype(float)
-        St, Stt = st[hi] - st[lo], stt[hi] - stt[lo]
-        Sy, Sty = sy[hi] - sy[lo], sty[hi] - sty[lo]
-        tm = St / cnt
-        var = Stt - cnt * tm * tm
-        ym = Sy / cnt[:, None]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            slope = np.where(var[:, None] > 1e-12, (Sty - St[:, None] * ym) / var[:, None], 0.0)
-        dev = np.abs(vals[2:] - (ym + slope * (t[2:] - tm)[:, None]))
-        if self.group_size > 1:
-            dev = np.linalg.norm(dev.reshape(len(dev), -1, self.group_size), axis=-1)
-        # A margin keeps rounding differences between the two paths from mattering.
         flags = np.zeros(n, dtype=bool)
-        flags[2:] = (dev > self.spike_threshold * 0.999).reshape(len(dev), -1).any(-1)
+        if n < 3:
+            return flags
+        width = min(k, n - 1)
+        # Sample i (2 <= i < n) is checked against samples [max(0, i - k), i): c of them.
+        i = np.arange(2, n)
+        lo = np.maximum(i - k, 0)
+        cnt = i - lo
+        offsets = np.arange(width)
+        cols = np.minimum(lo[:, None] + offsets, i[:, None] - 1)     # indices of the window, padded
+        used = offsets[None, :] < cnt[:, None]
+        d = np.where(used, times[cols] - times[i][:, None], 0.0)
+        tm = d.sum(1) / cnt
+        dc = np.where(used, d - tm[:, None], 0.0)
+        var = (dc * dc).sum(1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            slope_w = np.where(var[:, None] > 1e-18, dc * (0.0 - tm)[:, None] / var[:, None], 0.0)
+        weights = np.where(used, 1.0 / cnt[:, None] + slope_w, 0.0)
+        predicted = np.zeros((len(i), vals.shape[1]))
+        for j in range(width):
+            predicted += weights[:, j, None] * vals[cols[:, j]]
+        dev = np.abs(vals[2:] - predicted)
+        if self.group_size > 1:
+            dev = np.sqrt(np.square(dev).reshape(len(dev), -1, self.group_size).sum(-1))
+        # A margin keeps rounding differences between the two paths from mattering.
+        flags[2:] = (dev > self.spike_threshold * 0.999).any(-1)
         return flags
 
     def smooth(self, times_s: np.ndarray, values: np.ndarray) -> np.ndarray:
@@ -238,47 +250,47 @@ class Limiter:
     def run(self, times_s: np.ndarray, targets: np.ndarray) -> np.ndarray:
         """Batch path: :meth:`step` over a sequence (n,) x (n, m), continuing from the current state.
 
-        Vectorised while no speed needs limiting; frame by frame from a frame that does
-        until one passes unlimited again (same result as :meth:`step`).
+        The same result as :meth:`step` frame by frame, vectorised: each joint's command is
+        ``clip(target, previous - reach, previous + reach)``, a recurrence on the previous
+        command only. Starting from the unlimited commands, every frame is recomputed from its
+        predecessor, then only the frames whose predecessor changed, until nothing changes:
+        then every frame is what streaming gives (after k rounds the first k frames are), and
+        a round costs only the frames still moving, so long limited stretches stay linear.
         """
-        times = np.asarray(times_s, dtype=float)
+        times = np.asarray(times_s, dtype=float).reshape(-1)
         if not np.isfinite(times).all():  # as step(): a frame without a usable time takes the last one
             ok = np.isfinite(times)
             idx = np.maximum.accumulate(np.where(ok, np.arange(len(times)), -1))
             before = self._t if self._t is not None else 0.0
             times = np.where(idx >= 0, times[np.maximum(idx, 0)], before)
         want = np.asarray(targets, dtype=float).reshape(len(times), len(self.names))
-        n, i, parts = len(times), 0, []
-        while i < n:
-            # In chunks, so that frequent limiting does not make this quadratic.
-            cmd, stop = self._unlimited_prefix(times[i:i + 512], want[i:i + 512])
-            if stop:
-                parts.append(cmd[:stop])
-                self._last, self._t = cmd[stop - 1].copy(), float(times[i + stop - 1])
-                i += stop
-            while i < n:
-                before = self.clipped_
-                parts.append(self.step(times[i], want[i])[None])
-                i += 1
-                if self.clipped_ == before:
-                    break
-        return np.vstack(parts) if parts else np.zeros((0, len(self.names)))
-
-    def _unlimited_prefix(self, times: np.ndarray, want: np.ndarray) -> tuple[np.ndarray, int]:
-        """Commands for ``want`` if no speed limit applied, and how many frames that holds for."""
         n = len(times)
-        hold = self.rest if self._last is None else self._last
+        if n == 0:
+            return np.zeros((0, len(self.names)))
         finite = np.isfinite(want)
+        target = np.clip(want, self.lower, self.upper)
+        # The unlimited commands: a non-finite target holds the joint (at rest before any value).
+        hold = self.rest if self._last is None else self._last
         idx = np.maximum.accumulate(np.where(finite, np.arange(n)[:, None], -1), axis=0)
-        filled = np.where(idx >= 0, want[np.maximum(idx, 0), np.arange(want.shape[1])], hold)
-        cmd = np.clip(filled, self.lower, self.upper)
+        cmd = np.where(idx >= 0, target[np.maximum(idx, 0), np.arange(target.shape[1])], hold)
+        dt = np.empty(n)
+        dt[1:] = np.maximum(np.diff(times), 0.0)
         if self._last is None:
-            prev, first_dt = np.vstack([cmd[:1], cmd[:-1]]), 0.0
+            dt[0] = 0.0  # not used: the first command is not speed-limited
         else:
-            prev = np.vstack([self._last[None], cmd[:-1]])
-            first_dt = 1.0 / 30.0 if self._t is None else max(times[0] - self._t, 0.0)
-        dt = np.concatenate([[first_dt], np.maximum(np.diff(times), 0.0)])
-        too_fast = (np.abs(cmd - prev) > self.max_speed * dt[:, None]).any(-1)
-        if self._last is None:
-            too_fast[0] = False
-        return cmd, int(np.argmax(too_fast)) if too_fast.any() else n
+            dt[0] = 1.0 / 30.0 if self._t is None else max(float(times[0]) - self._t, 0.0)
+        reach = self.max_speed * dt[:, None]
+        # Frame 0 without a previous command is sent as it is (clamped to the joint limits).
+        first = 1 if self._last is None else 0
+        rows = np.arange(first, n)
+        while len(rows):
+            prev = cmd[rows - 1] if first else np.where((rows == 0)[:, None], self._last, cmd[rows - 1])
+            r = reach[rows]
+            new = np.where(finite[rows], np.clip(target[rows], prev - r, prev + r), prev)
+            moved = (new != cmd[rows]).any(-1)
+            cmd[rows] = new
+            rows = rows[moved] + 1
+            rows = rows[rows < n]
+        self.clipped_ += int(np.count_nonzero(finite[first:] & (cmd[first:] != target[first:])))
+        self._last, self._t = cmd[-1].copy(), float(times[-1])
+        return cmd

@@ -132,3 +132,28 @@ def test_limiter_survives_frames_without_a_usable_time():
     batch = Limiter(RECORD_JOINTS).run(times, targets)
     assert np.isfinite(one_by_one).all() and np.array_equal(one_by_one, batch)
     assert np.array_equal(one_by_one[3], one_by_one[2])  # no time passed: the joints stayed
+
+
+def test_batch_spike_check_equals_streaming_late_in_a_long_recording_and_with_odd_timing():
+    rng = np.random.default_rng(7)
+    for k, start in ((5, 0.0), (3, 36_000.0), (8, 1e5)):  # an hour or more in: no precision lost
+        n = 400
+        t = start + np.cumsum(rng.choice([0.0, 0.01, 0.033, 0.05], n))  # repeated times too
+        y = np.cumsum(rng.normal(0, 0.02, (n, 9)), 0)
+        spikes = rng.random(n) < 0.05
+        y[spikes] += rng.normal(0, 0.4, (int(spikes.sum()), 9))
+        f = LineOfBestFit(k, 0.15, group_size=3)
+        batch, rejected = f.clean_batch(t, y), f.spikes_
+        f.reset()
+        stream = np.stack([f.clean(ti, yi) for ti, yi in zip(t, y)])
+        assert np.array_equal(batch, stream) and rejected == f.spikes_ > 0
+
+
+def test_limiter_batch_equals_streaming_over_long_limited_stretches():
+    rng = np.random.default_rng(11)
+    targets = np.repeat(rng.uniform(-2.5, 2.5, (30, 12)), 40, axis=0)  # big steps: long ramps
+    times = np.cumsum(rng.choice([0.0, 0.01, 0.033], len(targets)))
+    batch_limiter, one = Limiter(RECORD_JOINTS, np.zeros(12)), Limiter(RECORD_JOINTS, np.zeros(12))
+    batch = np.vstack([batch_limiter.run(times[:500], targets[:500]), batch_limiter.run(times[500:], targets[500:])])
+    stream = np.stack([one.step(t, row) for t, row in zip(times, targets)])
+    assert np.array_equal(batch, stream) and batch_limiter.clipped_ == one.clipped_ > 1000
