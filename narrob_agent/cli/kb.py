@@ -28,6 +28,19 @@ def _emotions_choice() -> click.Choice:
     return click.Choice(EMOTIONS, case_sensitive=False)
 
 
+def _set_kb(ctx: click.Context, _param, value):
+    if value is not None:
+        ctx.ensure_object(dict)
+        ctx.obj["kb_dir"] = value
+    return value
+
+
+#: ``--kb DIR`` after the subcommand too (``narrob kb list --kb DIR``), as before it.
+_kb_option = click.option("--kb", "kb_dir", type=click.Path(file_okay=False), default=None, expose_value=False,
+                          callback=_set_kb, is_eager=True,
+                          help="Knowledge base folder (default: the per-user copy of the built-in one).")
+
+
 @click.group()
 @click.option("--kb", "kb_dir", type=click.Path(file_okay=False), default=None,
               help="Knowledge base folder (default: the per-user copy of the built-in one).")
@@ -39,6 +52,7 @@ def kb(ctx: click.Context, kb_dir: str | None) -> None:
 
 
 @kb.command("list")
+@_kb_option
 @click.option("--emotion", type=_emotions_choice(), help="Only gestures that can express it.")
 @click.option("--lemma", help="Only gestures with a label of this WordNet lemma.")
 @click.option("--label", help="Only gestures with this label.")
@@ -61,6 +75,7 @@ def list_(ctx, emotion, lemma, label, type_, show_labels) -> None:
 
 
 @kb.command()
+@_kb_option
 @click.argument("name")
 @click.pass_context
 def show(ctx, name: str) -> None:
@@ -72,15 +87,21 @@ def show(ctx, name: str) -> None:
         g = base.gesture(name)
     except NarrobError:
         concept = base.concept(name)
-        if concept is None:
+        if concept is not None:
+            click.echo(f"{concept.name} ({concept.kind}): {concept.label}")
+            click.echo(f"  {concept.description}")
+            if concept.story:
+                click.echo(f"  story: {concept.story}")
+            if concept.related:
+                click.echo(f"  related: {', '.join(concept.related)}")
+            return
+        by_label = base.find(label=name)
+        if not by_label:
             raise
-        click.echo(f"{concept.name} ({concept.kind}): {concept.label}")
-        click.echo(f"  {concept.description}")
-        if concept.story:
-            click.echo(f"  story: {concept.story}")
-        if concept.related:
-            click.echo(f"  related: {', '.join(concept.related)}")
-        return
+        if len(by_label) > 1:
+            raise NarrobError(f"{len(by_label)} gestures have the label {name!r}: "
+                              f"{', '.join(x.name for x in by_label)}; show one by its name") from None
+        g = by_label[0]  # `kb show "come here"`: the one gesture with that label
     click.echo(f"{g.name}")
     click.echo(f"  types:     {', '.join(g.types) or '-'}")
     click.echo(f"  emotions:  {', '.join(g.emotions) or '-'}")
@@ -95,6 +116,7 @@ def show(ctx, name: str) -> None:
 
 
 @kb.command()
+@_kb_option
 @click.argument("recording", type=click.Path(dir_okay=False))
 @click.option("--label", help="The gesture's meaning, e.g. \"come here\".")
 @click.option("--type", "types", type=_types_choice(), multiple=True, help="Gesture type (repeatable).")
@@ -114,6 +136,7 @@ def add(ctx, recording, label, types, emotions, name, evaluator, synset) -> None
 
 
 @kb.command()
+@_kb_option
 @click.argument("name")
 @click.argument("text")
 @click.option("--evaluator", default="user", show_default=True, help="Who gives the label.")
@@ -128,6 +151,7 @@ def label(ctx, name, text, evaluator, synset) -> None:
 
 
 @kb.command()
+@_kb_option
 @click.argument("old")
 @click.argument("new")
 @click.pass_context
@@ -140,6 +164,7 @@ def rename(ctx, old, new) -> None:
 
 
 @kb.command()
+@_kb_option
 @click.argument("name")
 @click.pass_context
 def remove(ctx, name) -> None:
@@ -151,6 +176,7 @@ def remove(ctx, name) -> None:
 
 
 @kb.command()
+@_kb_option
 @click.argument("sparql")
 @click.pass_context
 def query(ctx, sparql) -> None:
@@ -163,6 +189,7 @@ def query(ctx, sparql) -> None:
 
 
 @kb.command()
+@_kb_option
 @click.option("--ttl", is_flag=True, required=True, help="Export as Turtle (the only format).")
 @click.option("-o", "--output", type=click.Path(dir_okay=False), help="Write to a file instead of stdout.")
 @click.pass_context
@@ -170,6 +197,12 @@ def export(ctx, ttl, output) -> None:
     """Export the knowledge base as Turtle."""
     from narrob_agent.fileio import atomic_write_text
 
+    from pathlib import Path
+
+    from narrob_agent.errors import NarrobError
+
+    if output and not Path(output).resolve().parent.is_dir():
+        raise NarrobError(f"cannot write {output}: folder {Path(output).parent} does not exist")
     text = _open(ctx).to_turtle()
     if output:
         atomic_write_text(output, text)
@@ -179,6 +212,7 @@ def export(ctx, ttl, output) -> None:
 
 
 @kb.command()
+@_kb_option
 @click.option("--no-reasoner", is_flag=True, help="Only the integrity checks (HermiT takes ~25 s at 500 gestures, far longer beyond).")
 @click.pass_context
 def check(ctx, no_reasoner) -> None:

@@ -64,6 +64,21 @@ def _digest(*parts: str) -> str:
     return hashlib.sha1("\x00".join(parts).encode("utf-8")).hexdigest()[:16]
 
 
+def _sparql_error(exc: Exception) -> str:
+    """owlready2's parser errors in words: ``('Error at $end', None)`` -> "SPARQL syntax
+    error: the query ends too early (an unclosed '{' or '('?)"."""
+    args = getattr(exc, "args", ())
+    first = args[0] if args and isinstance(args[0], str) else ""
+    if type(exc).__name__ == "ParsingError" and first.startswith("Error at "):
+        token = first[len("Error at "):]
+        if token == "$end":
+            return "SPARQL syntax error: the query ends too early (an unclosed '{' or '('?)"
+        return f"SPARQL syntax error near {token[:40]!r}"
+    if type(exc).__name__ == "LexingError":
+        return "SPARQL syntax error: " + " ".join(first.split())[:200]
+    return " ".join(str(exc).split())[:200] or type(exc).__name__
+
+
 class KnowledgeBase:
     """One knowledge base folder, loaded into memory.
 
@@ -284,8 +299,7 @@ class KnowledgeBase:
         except NarrobError:
             raise
         except Exception as exc:  # noqa: BLE001 - owlready2's SPARQL parser raises its own kinds
-            detail = " ".join(str(exc).split())[:200] or type(exc).__name__
-            raise NarrobError(f"query: {detail}") from None
+            raise NarrobError(f"query: {_sparql_error(exc)}") from None
         return rows
 
     @staticmethod

@@ -84,3 +84,30 @@ def test_query_export_check(run):
     (run.folder / "recordings" / "cry.json").write_text("altered")
     out = run("check", "--no-reasoner")
     assert out.exit_code == 1 and "problem: recording" in out.stdout and "altered" in out.stdout
+
+
+def test_kb_option_after_the_subcommand_and_show_by_label(tmp_path: Path):
+    folder = tmp_path / "kb"
+    out = CliRunner().invoke(main, ["kb", "show", "--kb", str(folder), "weep"])  # a label
+    assert out.exit_code == 0, out.output
+    assert out.stdout.startswith("CryGesture\n") and (folder / "narrob.owl").exists()
+    out = CliRunner().invoke(main, ["kb", "list", "--kb", str(folder), "--emotion", "sadness"])
+    assert out.exit_code == 0 and out.stdout.split()[0] == "CryGesture"
+
+
+def test_show_a_label_of_several_gestures_names_them(run, tmp_path: Path):
+    rec = save_recording(make_recording(3), tmp_path / "mine.json")
+    assert run("add", str(rec), "--label", "come here").exit_code == 0
+    out = run("show", "come here")
+    assert out.exit_code == 2 and "2 gestures have the label 'come here': ComeHereGesture, ComeHereGesture2" in out.output
+
+
+def test_sparql_syntax_errors_and_export_to_a_missing_folder(run, tmp_path: Path):
+    out = run("query", "SELECT ?x WHERE { ?x ?y")
+    assert out.exit_code == 2 and out.output.strip() == (
+        "error: query: SPARQL syntax error: the query ends too early (an unclosed '{' or '('?)")
+    out = run("query", "SELECT ?x WHERE { ?x ?y ?z . FILTER(?x = ) }")
+    assert out.exit_code == 2 and "SPARQL syntax error near ')'" in out.output
+    target = tmp_path / "no" / "such" / "kb.ttl"
+    out = run("export", "--ttl", "-o", str(target))
+    assert out.exit_code == 2 and "does not exist" in out.output and not (tmp_path / "no").exists()
