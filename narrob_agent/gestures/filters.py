@@ -36,6 +36,47 @@ def _line_at(times: np.ndarray, values: np.ndarray, t: float) -> np.ndarray:
     return mean + slope * (t - tm)
 
 
+def _window_lines(times: np.ndarray, vals: np.ndarray, rows: np.ndarray, lo: np.ndarray,
+                  hi: np.ndarray) -> np.ndarray:
+    """:func:`_line_at` for many windows at once: for each row r, the line through samples
+    ``[lo[r], hi[r])`` (at least one) read at ``times[rows[r]]``; (len(rows), m).
+
+    The line's value is a weighted sum of the window's samples with weights from the times
+    alone, ``1/c + (t_j - tm)(t - tm) / var``; times are taken relative to the reading time,
+    so long recordings lose no precision (running sums of t^2 would).
+    """
+    cnt = hi - lo
+    width = int(cnt.max()) if len(cnt) else 0
+    out = np.zeros((len(rows), vals.shape[1]))
+    if width == 0:
+        return out
+    offsets = np.arange(width)
+    cols = np.minimum(lo[:, None] + offsets, hi[:, None] - 1)      # the window's indices, padded
+    used = offsets[None, :] < cnt[:, None]
+    d = np.where(used, times[cols] - times[rows][:, None], 0.0)
+    tm = d.sum(1) / cnt
+    dc = np.where(used, d - tm[:, None], 0.0)
+    var = (dc * dc).sum(1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        slope_w = np.where(var[:, None] > 1e-18, dc * (0.0 - tm)[:, None] / var[:, None], 0.0)
+    weights = np.ascontiguousarray(np.where(used, 1.0 / cnt[:, None] + slope_w, 0.0).T)
+    # Rows whose windows are full and consecutive (all but the first few) read slices, not gathers.
+    full = np.flatnonzero(cnt == width)
+    if len(full) and np.all(np.diff(hi[full]) == 1) and np.all(np.diff(full) == 1):
+        a, b = int(full[0]), int(full[-1]) + 1
+        first = int(hi[a]) - width
+        tmp = np.empty((b - a, vals.shape[1]))
+        for j in range(width):
+            np.multiply(vals[first + j:first + j + b - a], weights[j, a:b, None], out=tmp)
+            out[a:b] += tmp
+        rest = np.r_[0:a, b:len(rows)]
+    else:
+        rest = np.arange(len(rows))
+    for j in range(width):
+        out[rest] += weights[j, rest, None] * vals[cols[rest, j]]
+    return out
+
+
 class LineOfBestFit:
     """The paper's line-of-best-fit smoother with spike rejection, streaming or batch.
 
@@ -138,35 +179,13 @@ class LineOfBestFit:
         return out
 
     def _jump_flags(self, times: np.ndarray, vals: np.ndarray) -> np.ndarray:
-        """(n,) True where a sample strays from the line through the raw samples before it.
-
-        The line's value at ``t_i`` is a weighted sum of the window's samples, with weights
-        from the times alone: ``1/c + (t_j - tm)(t_i - tm) / var``. Times are taken relative
-        to ``t_i``, so long recordings lose no precision (running sums of t^2 would).
-        """
-        n, k = len(times), self.k
+        """(n,) True where a sample strays from the line through the raw samples before it."""
+        n = len(times)
         flags = np.zeros(n, dtype=bool)
         if n < 3:
             return flags
-        width = min(k, n - 1)
-        # Sample i (2 <= i < n) is checked against samples [max(0, i - k), i): c of them.
-        i = np.arange(2, n)
-        lo = np.maximum(i - k, 0)
-        cnt = i - lo
-        offsets = np.arange(width)
-        cols = np.minimum(lo[:, None] + offsets, i[:, None] - 1)     # indices of the window, padded
-        used = offsets[None, :] < cnt[:, None]
-        d = np.where(used, times[cols] - times[i][:, None], 0.0)
-        tm = d.sum(1) / cnt
-        dc = np.where(used, d - tm[:, None], 0.0)
-        var = (dc * dc).sum(1)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            slope_w = np.where(var[:, None] > 1e-18, dc * (0.0 - tm)[:, None] / var[:, None], 0.0)
-        weights = np.where(used, 1.0 / cnt[:, None] + slope_w, 0.0)
-        predicted = np.zeros((len(i), vals.shape[1]))
-        for j in range(width):
-            predicted += weights[:, j, None] * vals[cols[:, j]]
-        dev = np.abs(vals[2:] - predicted)
+        i = np.arange(2, n)  # sample i is checked against samples [i - k, i)
+        dev = np.abs(vals[2:] - _window_lines(times, vals, i, np.maximum(i - self.k, 0), i))
         if self.group_size > 1:
             dev = np.sqrt(np.square(dev).reshape(len(dev), -1, self.group_size).sum(-1))
         # A margin keeps rounding differences between the two paths from mattering.
@@ -183,28 +202,15 @@ class LineOfBestFit:
         return np.stack([self.update(t, v) for t, v in zip(times, vals)]) if len(times) else vals.copy()
 
     def _smooth_windows(self, times: np.ndarray, vals: np.ndarray) -> np.ndarray:
-        """Vectorised sliding-window fits (no spike rejection): running sums of t, y, t^2, t*y."""
+        """Vectorised sliding-window fits (no spike rejection): the line through samples
+        [i - k + 1, i] read at t_i, for every i."""
         n = len(times)
         if n == 0:
             return vals.copy()
-        t = times - times[0]
-        k = self.k
-        c = lambda a: np.concatenate([np.zeros((1,) + a.shape[1:]), np.cumsum(a, 0)])  # noqa: E731
-        st, stt = c(t), c(t * t)
-        sy, sty = c(vals), c(t[:, None] * vals)
-        hi = np.arange(1, n + 1)
-        lo = np.maximum(hi - k, 0)
-        cnt = (hi - lo).astype(float)
-        St, Stt = st[hi] - st[lo], stt[hi] - stt[lo]
-        Sy, Sty = sy[hi] - sy[lo], sty[hi] - sty[lo]
-        tm = St / cnt
-        var = Stt - cnt * tm * tm
-        ym = Sy / cnt[:, None]
-        cov = Sty - St[:, None] * ym
-        with np.errstate(invalid="ignore", divide="ignore"):
-            slope = np.where(var[:, None] > 1e-12, cov / var[:, None], 0.0)
+        i = np.arange(n)
+        out = _window_lines(times, vals.reshape(n, -1), i, np.maximum(i - self.k + 1, 0), i + 1)
         self.reset()
-        return ym + slope * (t - tm)[:, None]
+        return out.reshape(vals.shape)
 
 
 class Limiter:

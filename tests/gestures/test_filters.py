@@ -157,3 +157,15 @@ def test_limiter_batch_equals_streaming_over_long_limited_stretches():
     batch = np.vstack([batch_limiter.run(times[:500], targets[:500]), batch_limiter.run(times[500:], targets[500:])])
     stream = np.stack([one.step(t, row) for t, row in zip(times, targets)])
     assert np.array_equal(batch, stream) and batch_limiter.clipped_ == one.clipped_ > 1000
+
+
+def test_batch_smoothing_equals_streaming_an_hour_into_a_recording():
+    rng = np.random.default_rng(2)
+    n = 3600 * 30
+    t = np.arange(n) / 30.0
+    y = np.cumsum(rng.normal(0, 0.01, (n, 2)), 0)
+    f = LineOfBestFit(5)
+    batch = f.smooth(t, y)
+    f.reset()
+    stream = np.stack([f.update(ti, yi) for ti, yi in zip(t[-300:], y[-300:])])
+    assert np.abs(batch[-295:] - stream[5:]).max() < 1e-9  # running sums of t^2 were off by 1e-3 here
