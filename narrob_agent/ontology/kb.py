@@ -18,6 +18,7 @@ import io
 import json
 import os
 import re
+import sys
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from datetime import datetime, timezone
@@ -62,6 +63,25 @@ def _now() -> datetime:
 
 def _digest(*parts: str) -> str:
     return hashlib.sha1("\x00".join(parts).encode("utf-8")).hexdigest()[:16]
+
+
+def _parse_error(exc: Exception) -> str:
+    """The innermost message of an owlready2 parse error, which nests it in tuples:
+    ``('error', ('RDF/XML parsing error in file ???, line 1, column 0.',))`` -> "RDF/XML
+    parsing error, line 1, column 0."."""
+    texts: list[str] = []
+
+    def walk(value) -> None:
+        if isinstance(value, str):
+            texts.append(value)
+        elif isinstance(value, (tuple, list)):
+            for item in value:
+                walk(item)
+
+    walk(getattr(exc, "args", ()))
+    text = texts[-1] if texts and texts[-1] != "error" else str(exc)
+    text = text.replace(" in file ???", "")
+    return " ".join(text.split())[:200] or type(exc).__name__
 
 
 def _sparql_error(exc: Exception) -> str:
@@ -151,11 +171,16 @@ class KnowledgeBase:
                 self.loaded_from_cache = False
         if not self.loaded_from_cache:
             self._new_world()
+            # owlready2's parser reports its error through sys.excepthook (a traceback on
+            # stderr) before raising; the one-line error below says it instead.
+            hook, sys.excepthook = sys.excepthook, lambda *_exc: None
             try:
                 self._onto.load(fileobj=io.BytesIO(data))
             except Exception as exc:  # noqa: BLE001 - owlready2's parsers raise many kinds
-                detail = " ".join(str(exc).split())[:200] or type(exc).__name__
-                raise NarrobError(f"{self.owl_path}: not a readable OWL (RDF/XML) file: {detail}") from None
+                raise NarrobError(f"{self.owl_path}: not a readable OWL (RDF/XML) file: "
+                                  f"{_parse_error(exc)}") from None
+            finally:
+                sys.excepthook = hook
         for needed in ("Gesture", "Label", "Lemma", "Recording", "Emotion", "hasLabel", "labelText"):
             if self._onto[needed] is None:
                 raise NarrobError(f"{self.owl_path}: not a NarRob knowledge base "

@@ -181,3 +181,15 @@ def test_open_kb_refuses_a_folder_that_is_not_a_kb(tmp_path: Path):
     assert open_kb(tmp_path / "new").gestures()  # a missing folder is initialised
     (tmp_path / "empty").mkdir()
     assert len(open_kb(tmp_path / "empty").gestures()) == 17
+
+
+def test_malformed_owl_prints_no_traceback_and_says_where(tmp_path: Path, capfd):
+    import sys
+
+    hook = sys.excepthook
+    (tmp_path / "narrob.owl").write_text("<rdf:RDF>\n<broken")
+    with pytest.raises(NarrobError) as err:
+        open_kb(tmp_path)
+    assert "RDF/XML parsing error, line 1, column 0." in str(err.value) and "???" not in str(err.value)
+    assert "Traceback" not in capfd.readouterr().err  # owlready2 prints through sys.excepthook
+    assert sys.excepthook is hook
