@@ -100,16 +100,28 @@ def map_cmd(source_spec: str, output: str | None, mirror: bool, variant: str, fi
         else:
             lines.append(line)
 
-    if live:  # a stream: answer frame by frame
-        for frame in source:
-            angles, tracked = pipe.step(frame)
-            emit(frame.t_s, angles, tracked)
-    else:
-        t, pos, quat, conf, oconf = stack_frames(source)
-        commands = pipe.run(times_s=t, positions_m=pos, quaternions=quat, position_confidence=conf,
-                            orientation_confidence=oconf)
-        for i in range(len(t)):
-            emit(t[i], commands.angles_rad[i], commands.tracked[i])
+    try:
+        if live:  # a stream: answer frame by frame
+            for frame in source:
+                angles, tracked = pipe.step(frame)
+                emit(frame.t_s, angles, tracked)
+        else:
+            t, pos, quat, conf, oconf = stack_frames(source)
+            commands = pipe.run(times_s=t, positions_m=pos, quaternions=quat, position_confidence=conf,
+                                orientation_confidence=oconf)
+            for i in range(len(t)):
+                emit(t[i], commands.angles_rad[i], commands.tracked[i])
+            if out is not None:
+                out.flush()
+    except BrokenPipeError:  # the reader went away (``narrob map ... | head``): stop quietly
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return
+    except OSError as exc:  # reading errors are NarrobErrors already: this is standard output
+        if out is None:
+            raise
+        raise NarrobError(f"standard output: cannot write ({exc.strerror or exc})") from None
     if output:
         from narrob_agent.fileio import atomic_write_text
 

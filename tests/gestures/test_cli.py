@@ -155,3 +155,24 @@ def test_pose_thresholds_must_be_distances():
     for value in ("nan", "-0.1", "inf", "2"):
         assert "must be a distance in [0, 1]" in _error("pose", "--source", "demo:t-pose",
                                                          "--threshold", f"Error_Head={value}")
+
+
+def test_map_to_a_closed_or_full_standard_output(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    cmd = [sys.executable, "-c", "from narrob_agent.cli import main; main()",
+           "map", "--source", "demo:wave?duration_s=60"]
+    # The reader stops after one line (``| head -1``): no traceback, exit 0.
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    first = proc.stdout.readline()
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) == 0 and json.loads(first)["tracked"] in (True, False)
+    assert "Traceback" not in err
+    if not os.path.exists("/dev/full"):
+        return
+    with open("/dev/full", "w") as full:
+        done = subprocess.run(cmd, stdout=full, stderr=subprocess.PIPE, text=True, timeout=60)
+    assert done.returncode == 2 and done.stderr.startswith("error: standard output: cannot write")
