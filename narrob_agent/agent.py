@@ -176,7 +176,12 @@ class Agent:
         return [], None
 
     def _do_StartRecording(self, session, action):
-        self._captures.pop(session, None)
+        previous = self._captures.pop(session, None)
+        if previous is not None and previous.live:  # its reader thread would run on
+            try:
+                previous.stop()
+            except Exception:  # noqa: BLE001 - the old capture is being thrown away
+                log.warning("an unfinished recording could not be stopped cleanly", exc_info=True)
         self._captures[session] = _Capture(self.source, self.robot)
         return [], None
 
@@ -230,7 +235,16 @@ class Agent:
         if recording is None:
             raise NarrobError("there is no recording to label")
         info = self.kb.add_gesture(recording, label=action.label, evaluator=self.evaluator)
-        self.kb.save()
+        try:
+            self.kb.save()
+        except Exception:
+            # Not saved: take the gesture out again, so the user's next label (the dialogue
+            # asks again) does not leave a second copy of it in the knowledge base.
+            try:
+                self.kb.remove(info.name)
+            except NarrobError:
+                log.warning("could not take %s back out of the knowledge base", info.name)
+            raise
         self._last.pop(session, None)
         lemma = info.lemmas[0] if info.lemmas else ""
         return [], ("gesture saved", {"last_gesture": info.name, "last_label": action.label,
@@ -286,12 +300,17 @@ class _LazyAnnotator:
     def __init__(self, kb):
         self.kb = kb
         self._annotator = None
+        self._labels = None
 
     def annotate_text(self, text: str):
-        if self._annotator is None:
+        labels = self.kb.labels()
+        # A gesture labelled since the last story is used in the next one ("saved for future
+        # storytelling"): the annotator is built again when the labels have changed.
+        if self._annotator is None or labels != self._labels:
             from narrob_agent.narrate import Annotator
 
-            self._annotator = Annotator(self.kb.labels())
+            self._annotator = Annotator(labels)
+            self._labels = labels
         return self._annotator.annotate_text(text)
 
 

@@ -89,3 +89,51 @@ def test_a_live_stream_is_recorded_from_start_to_stop(tmp_path):
     writer.join(timeout=5)
     assert turn.state == "confirming", turn.replies
     assert int(agent.engine.predicates("live")["recording_frames"]) >= 40
+
+
+def test_a_failed_save_leaves_no_copy_and_the_next_label_saves_once(tmp_path):
+    from narrob_agent.ontology import open_kb
+    from narrob_agent.ontology import storage
+
+    agent = build_agent(tmp_path / "kb", sessions_dir=tmp_path / "s", robot=False)
+    before = len(agent.kb.gestures())
+    agent.handle("f", "pay attention to this new gesture")
+    agent.handle("f", "end of gesture")
+    assert agent.handle("f", "yes").state == "labelling"
+    agent.kb.lock_timeout_s = 0.05
+    with storage.locked(agent.kb.folder):  # another writer holds the knowledge base
+        turn = agent.handle("f", "come here")
+    assert turn.replies[-1].startswith("I could not save the gesture: knowledge base ")
+    assert turn.state == "labelling" and len(agent.kb.gestures()) == before
+    turn = agent.handle("f", "come here")
+    assert turn.replies[-1] == "Ok. Done. Gesture acquired, labelled and saved for future storytelling."
+    assert len(agent.kb.gestures()) == before + 1
+    assert len(open_kb(tmp_path / "kb").gestures()) == before + 1
+
+
+def test_the_story_annotator_learns_gestures_labelled_since_the_last_story(tmp_path):
+    from narrob_agent.agent import _LazyAnnotator
+
+    class Built:
+        def __init__(self, labels):
+            self.labels = labels
+
+        def annotate_text(self, text):
+            return []
+
+    import narrob_agent.narrate as narrate
+
+    agent = build_agent(tmp_path / "kb", sessions_dir=tmp_path / "s", robot=False)
+    lazy = _LazyAnnotator(agent.kb)
+    real = narrate.Annotator
+    narrate.Annotator = Built  # only the construction is observed; no annotation runs
+    try:
+        lazy.annotate_text("x")
+        first = lazy._annotator
+        lazy.annotate_text("x")
+        assert lazy._annotator is first  # unchanged labels: built once
+        agent.kb.add_label("CryGesture", "sob")
+        lazy.annotate_text("x")
+        assert lazy._annotator is not first and any(l.text == "sob" for l in lazy._annotator.labels)
+    finally:
+        narrate.Annotator = real
