@@ -268,6 +268,9 @@ class _Checker:
         pattern = self.pattern_text(parts[0])
         that = self.pattern_text(parts[1]) if parts[1].tag == "that" else "*"
         template = ["template", {"source": f"{self.where}:{node.line}"}]
+        # How many wildcards <star>/<sr> and <thatstar> can refer to.
+        self._wildcards = {"star": sum(w in ("*", "_") for w in pattern.split()),
+                           "thatstar": sum(w in ("*", "_") for w in that.split()) if parts[1].tag == "that" else 0}
         self.template_children(parts[-1], template, inside=("template",))
         self.categories.append(Category(state, kind, pattern, that, topic or "*", template,
                                         f"{self.where}:{node.line}"))
@@ -331,6 +334,15 @@ class _Checker:
             index = attrs["index"].split(",")[0] if tag in ("input", "that") else attrs["index"]
             if not index.strip().isdigit() or int(index) < 1:
                 raise self.fail(node, f"<{tag}> index must be a positive integer, not {attrs['index']!r}")
+        if tag in ("star", "thatstar", "sr"):
+            kind = "thatstar" if tag == "thatstar" else "star"
+            index = int(attrs.get("index", "1"))
+            have = getattr(self, "_wildcards", {}).get(kind)
+            if have is not None and index > have:
+                where = "<that>" if kind == "thatstar" else "pattern"
+                raise self.fail(node, f"<{tag}{' index=%s' % attrs['index'] if 'index' in attrs else ''}/> "
+                                      f"refers to wildcard {index}, but the {where} has "
+                                      f"{have or 'no'} wildcard{'s' if have != 1 else ''}")
         for key in ("name",) if tag in ("get", "set", "condition", "li") else ():
             if key in attrs and not _PRED_NAME.match(attrs[key]):
                 raise self.fail(node, f"<{tag}> name {attrs[key]!r} is not a predicate name")

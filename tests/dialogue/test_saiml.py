@@ -52,6 +52,10 @@ def test_shipped_kb_compiles_with_states_and_queries():
      "<category><pattern>hi</pattern><template>y</template></category>", 4, "duplicate category"),
     ("<category><pattern>HI</pattern><template>x</template>", 4, "malformed XML"),
     ("<category><event>DONE *</event><template>x</template></category>", 3, "cannot hold wildcards"),
+    ("<category><pattern>HI * *</pattern><template>\n<star index='3'/></template></category>", 4,
+     "refers to wildcard 3, but the pattern has 2 wildcards"),
+    ("<category><pattern>HI</pattern><template><sr/></template></category>", 3, "the pattern has no wildcards"),
+    ("<category><pattern>HI *</pattern><template><thatstar/></template></category>", 3, "the <that> has no wildcards"),
 ])
 def test_faults_fail_with_file_and_line(body, line, words):
     with pytest.raises(NarrobError) as err:
