@@ -74,7 +74,7 @@ def _bad_inputs(skip_big: bool) -> list[list]:
         for path, jobs in runs:
             r = _measure(jobs, [str(path)])
             outcome = (f"error: {r['failed'][0]}" if r["failed"] else
-                       f"warning: {r['warnings'][0]}" if r["warnings"] else f"{r['sentences']:,} sentences annotated")
+                       f"warning: {r['warnings'][0]}" if r["warnings"] else f"{r['sentences']:,} sentence(s) annotated")
             outcome = outcome.replace(str(d) + "/", "")
             peak = max(r["peak_parent_mb"], r["peak_worker_mb"])
             rows.append([path.name, f"{path.stat().st_size:,}", jobs, outcome, f"{r['wall_s']:.1f}", f"{peak:.0f}"])
