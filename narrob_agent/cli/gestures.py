@@ -6,7 +6,6 @@ inside the commands that drive it, so ``narrob --help`` stays fast.
 
 from __future__ import annotations
 
-import json
 import sys
 
 import click
@@ -79,9 +78,10 @@ class _VideoHook:
 def map_cmd(source_spec: str, output: str | None, mirror: bool, variant: str, filter_k: int, raw: bool,
             pepper_offsets: bool) -> None:
     """Map a skeleton source to Pepper joint angles: one JSON line per input frame (radians)."""
+    import numpy as np
+
     from narrob_agent.gestures import GesturePipeline, SkeletonMapper, open_source
     from narrob_agent.gestures.records import RECORD_JOINTS
-    from narrob_agent.gestures.skeleton import stack_frames
 
     source = open_source(source_spec, keep_untracked=True)
     pipe = GesturePipeline(SkeletonMapper(variant, pepper_offsets=pepper_offsets), filter_k=1 if raw else filter_k,
@@ -90,15 +90,21 @@ def map_cmd(source_spec: str, output: str | None, mirror: bool, variant: str, fi
     lines: list[str] = []
     out = None if output else sys.stdout
 
-    def emit(t_s: float, angles, tracked: bool) -> None:
-        row = {"t_s": round(float(t_s), 6), "tracked": bool(tracked)}
-        row.update({name: round(float(v), 6) for name, v in zip(RECORD_JOINTS, angles)})
-        line = json.dumps(row)
+    # One line: {"t_s": ..., "tracked": ..., "LShoulderPitch": ..., ...}, numbers rounded to 1e-6
+    # (float repr, as json.dumps writes them; the pipeline never gives NaN).
+    template = '{"t_s": %r, "tracked": %s, ' + ", ".join(f'"{n}": %r' for n in RECORD_JOINTS) + "}"
+
+    def emit_many(times, angles, tracked) -> None:
+        values = np.round(np.column_stack([times, angles]), 6).tolist()
+        text = [template % (row[0], "true" if ok else "false", *row[1:]) for row, ok in zip(values, tracked)]
         if out is not None:
-            out.write(line + "\n")
-            out.flush() if live else None
+            out.write("".join(line + "\n" for line in text))
+            out.flush()
         else:
-            lines.append(line)
+            lines.extend(text)
+
+    def emit(t_s: float, angles, tracked: bool) -> None:
+        emit_many([t_s], np.asarray(angles)[None], [bool(tracked)])
 
     try:
         if live:  # a stream: answer frame by frame
@@ -106,13 +112,12 @@ def map_cmd(source_spec: str, output: str | None, mirror: bool, variant: str, fi
                 angles, tracked = pipe.step(frame)
                 emit(frame.t_s, angles, tracked)
         else:
-            t, pos, quat, conf, oconf = stack_frames(source)
+            t, pos, quat, conf, oconf = source.arrays()
             commands = pipe.run(times_s=t, positions_m=pos, quaternions=quat, position_confidence=conf,
                                 orientation_confidence=oconf)
-            for i in range(len(t)):
-                emit(t[i], commands.angles_rad[i], commands.tracked[i])
-            if out is not None:
-                out.flush()
+            for lo in range(0, len(t), 10_000):  # in blocks: a closed pipe is noticed early
+                emit_many(t[lo:lo + 10_000], commands.angles_rad[lo:lo + 10_000],
+                          commands.tracked[lo:lo + 10_000].tolist())
     except BrokenPipeError:  # the reader went away (``narrob map ... | head``): stop quietly
         import os
 

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from narrob_agent.errors import NarrobError
-from narrob_agent.gestures.skeleton import NITE_JOINTS, SkeletonFrame
+from narrob_agent.gestures.skeleton import NITE_JOINTS, SkeletonFrame, part_valid, stack_frames
 
 #: Bytes of one NiTE frame: 15 joints x 9 float64.
 NITE_FRAME_BYTES = 15 * 9 * 8
@@ -74,13 +74,38 @@ class SkeletonSource:
     at the end of a NiTE stream).
     """
 
-    def __init__(self, spec: str, frames: Iterator[SkeletonFrame], keep_untracked: bool = False):
+    def __init__(self, spec: str, frames: Iterator[SkeletonFrame], keep_untracked: bool = False,
+                 read_arrays=None):
         self.spec = spec
         self._frames = frames
+        self._read_arrays = read_arrays
         self.keep_untracked = keep_untracked
         self.frames_read = 0
         self.skipped = 0
         self.truncated_bytes = 0
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """All the (remaining) frames at once, as :func:`~narrob_agent.gestures.skeleton.stack_frames`
+        gives them: times (n,), positions (n, 15, 3), quaternions (n, 15, 4), both confidences.
+
+        Files are parsed in one vectorised pass where the format allows (Kinect v2/v1 text);
+        anything irregular is read line by line instead, with the same errors. Counts as iterating.
+        """
+        got = None
+        if self._read_arrays is not None and self.frames_read == 0:
+            try:
+                got = self._read_arrays()
+            except UnicodeDecodeError as exc:
+                raise NarrobError(f"source {self.spec!r}: byte {exc.start}: not UTF-8 text") from None
+            except OSError as exc:
+                raise NarrobError(f"source {self.spec!r}: cannot read ({exc.strerror or exc})") from None
+        if got is None:
+            return stack_frames(self)
+        tracked = part_valid(got[1], got[3]).all(-1)
+        self.frames_read += len(tracked)
+        self.skipped += int((~tracked).sum())
+        self._frames = iter(())
+        return got if self.keep_untracked else tuple(a[tracked] for a in got)
 
     def __iter__(self) -> Iterator[SkeletonFrame]:
         try:
@@ -129,7 +154,9 @@ def open_source(spec: str, keep_untracked: bool = False, **options) -> SkeletonS
     if not path.exists():
         raise NarrobError(f"source {spec!r}: no such file {arg}")
     reader = {"jsonl": _jsonl_frames, "kinect2": _kinect2_frames, "kinect1": _kinect1_frames}[scheme]
-    return SkeletonSource(spec, reader(path), keep_untracked)
+    fast = {"kinect2": _kinect2_arrays, "kinect1": _kinect1_arrays}.get(scheme)
+    return SkeletonSource(spec, reader(path), keep_untracked,
+                          read_arrays=None if fast is None else (lambda: fast(path)))
 
 
 _DEMO_OPTIONS = {"duration_s": float, "fps": float, "seed": int, "noise_m": float, "spike_rate": float}
@@ -337,6 +364,57 @@ def _kinect2_frames(path: Path) -> Iterator[SkeletonFrame]:
 
 def _kinect1_frames(path: Path) -> Iterator[SkeletonFrame]:
     return _kinect_frames(path, None, 20, KINECT1_INDEX, 1e-3)      # milliseconds
+
+
+def _kinect_arrays(path: Path, sep: str | None, joints: int, index: np.ndarray, tick_s: float):
+    """:func:`_kinect_frames` for a whole regular file at once, or None when it is not regular
+    (mixed widths, a value that is not a number, a non-finite time): the line-by-line
+    reader then gives the answer or the error, naming the line."""
+    raw = path.read_text(encoding="utf-8").splitlines()
+    if raw and raw[0].strip():
+        first_field = (raw[0].split(sep) if sep else raw[0].split())[0].strip()
+        if not _is_float(first_field) and any(c.isalpha() for c in first_field):
+            raw = raw[1:]                     # a header line (only ever the file's first line)
+    lines = [line.strip() for line in raw if line.strip()]
+    if not lines:
+        return None
+    if sep:  # the trailing comma of the LabanotationSuite files
+        lines = [line[:-1] if line.endswith(sep) else line for line in lines]
+        counts = {line.count(sep) + 1 for line in lines}
+        text = sep.join(lines)
+    else:
+        counts = {len(line.split()) for line in lines}
+        text = " ".join(lines)
+    if len(counts) != 1:
+        return None
+    width = counts.pop()
+    if width not in (1 + joints * 4, 1 + joints * 3):
+        return None
+    try:
+        values = np.fromstring(text, sep=sep or " ")
+    except ValueError:
+        return None
+    if values.size != len(lines) * width:
+        return None
+    rows = values.reshape(len(lines), width)
+    if not np.isfinite(rows[:, 0]).all():
+        return None
+    per = 4 if width == 1 + joints * 4 else 3
+    table = rows[:, 1:].reshape(len(rows), joints, per)
+    n = len(rows)
+    times = (rows[:, 0] - rows[0, 0]) * tick_s
+    pos = table[:, index, :3].copy()
+    conf = _state_conf(table[:, index, 3]) if per == 4 else np.ones((n, 15))
+    quat = np.tile([1.0, 0.0, 0.0, 0.0], (n, 15, 1))
+    return times, pos, quat, conf, np.zeros((n, 15))
+
+
+def _kinect2_arrays(path: Path):
+    return _kinect_arrays(path, ",", 25, KINECT2_INDEX, 1e-7)
+
+
+def _kinect1_arrays(path: Path):
+    return _kinect_arrays(path, None, 20, KINECT1_INDEX, 1e-3)
 
 
 def read_kinect2_array(path: str | os.PathLike[str]):

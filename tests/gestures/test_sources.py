@@ -223,3 +223,47 @@ def test_demo_options_in_the_spec():
     assert np.array_equal(a[5].positions_m, b[5].positions_m)
     with pytest.raises(NarrobError, match="demo options"):
         open_source("demo:wave?colour=red")
+
+
+def _same_both_ways(spec):
+    from narrob_agent.gestures.skeleton import stack_frames
+
+    fast_source = open_source(spec, keep_untracked=True)
+    fast = fast_source.arrays()
+    slow = stack_frames(open_source(spec, keep_untracked=True))
+    assert len(fast[0]) == len(slow[0]) and all(np.array_equal(a, b) for a, b in zip(fast, slow))
+    return fast_source
+
+
+def test_whole_file_reading_equals_line_by_line(tmp_path):
+    frames = _frames(6)
+    mapping = {"Head": J.HEAD, "Neck": J.NECK, "ShoulderLeft": J.LEFT_SHOULDER, "ShoulderRight": J.RIGHT_SHOULDER,
+               "ElbowLeft": J.LEFT_ELBOW, "ElbowRight": J.RIGHT_ELBOW, "WristLeft": J.LEFT_HAND,
+               "WristRight": J.RIGHT_HAND, "SpineMid": J.TORSO}
+    rows = _kinect_rows(frames, KINECT2_JOINTS, mapping)
+    for r in rows:
+        r[0] = 89810293609 + 333333 * r[0]
+    rows[2][4 * 4] = 0  # one joint not tracked in one frame
+    path = tmp_path / "k2.csv"
+    header = ",".join(["time"] + [f"{j}_{c}" for j in KINECT2_JOINTS for c in "xyzs"]) + "\n"
+    path.write_text(header + "\n".join(",".join(str(v) for v in r) + "," for r in rows) + "\n\n")
+    source = _same_both_ways(f"kinect2:{path}")
+    assert source.frames_read == 6
+    lines = tmp_path / "k1.txt"
+    rows1 = _kinect_rows(frames, KINECT1_JOINTS, {"Head": J.HEAD, "ShoulderCenter": J.NECK,
+                                                  "ShoulderLeft": J.LEFT_SHOULDER, "Spine": J.TORSO})
+    lines.write_text("".join(" ".join(str(v) for v in r) + "\n" for r in rows1))
+    _same_both_ways(f"kinect1:{lines}")
+    # Irregular files are read line by line, with the same errors naming the line.
+    text = path.read_text().splitlines()
+    path.write_text("\n".join(text[:3] + [text[3].replace(",", ",x", 1)] + text[4:]))
+    with pytest.raises(NarrobError, match=r"k2\.csv: line 4: value 2 \('x"):
+        open_source(f"kinect2:{path}").arrays()
+    path.write_text("\n".join(text[:3] + [text[3].split(",", 1)[1]] + text[4:]))
+    with pytest.raises(NarrobError, match=r"k2\.csv: line 4: 100 values"):
+        open_source(f"kinect2:{path}").arrays()
+    # Untracked frames are counted and, unless kept, left out.
+    path.write_text(header + "\n".join(",".join(str(v) for v in r) + "," for r in rows))
+    skipping = open_source(f"kinect2:{path}")
+    t, *_ = skipping.arrays()
+    assert len(t) == 5 and skipping.frames_read == 6 and skipping.skipped == 1
