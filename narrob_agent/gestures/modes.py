@@ -128,6 +128,8 @@ def mimic(source, robot: Robot, *, mirror: bool = False, record=None, pipeline: 
     ``record`` is a path to write the sent angles to; ``on_frame(robot, t)`` is called after
     each frame's motion (e.g. to render video). Untracked frames hold the last pose.
     """
+    if not (math.isfinite(checkpoint_s) and checkpoint_s >= 0):
+        raise NarrobError(f"mimic: checkpoint every {checkpoint_s!r} s? Give 0 (only at the end) or more")
     frames = _as_frames(source)
     pipe = pipeline if pipeline is not None else GesturePipeline(mirror=mirror)
     pipe.mirror = mirror
@@ -191,8 +193,14 @@ def load_pose(path) -> dict[str, float]:
         data = json.loads(text)
     except FileNotFoundError:
         raise NarrobError(f"{target}: no such pose file") from None
+    except UnicodeDecodeError as exc:
+        raise NarrobError(f"{target}: byte {exc.start}: not UTF-8 text") from None
+    except OSError as exc:
+        raise NarrobError(f"{target}: cannot read ({exc.strerror or exc})") from None
     except json.JSONDecodeError as exc:
         raise NarrobError(f"{target.name}: line {exc.lineno} column {exc.colno}: {exc.msg}") from None
+    except RecursionError:
+        raise NarrobError(f"{target.name}: JSON nested too deeply") from None
     if isinstance(data, dict) and data.get("format") == "narrob-gesture":
         rec = load_recording(target)
         if rec.mode != 0 or not rec.frames:
@@ -201,13 +209,23 @@ def load_pose(path) -> dict[str, float]:
     if not isinstance(data, dict):
         raise NarrobError(f"{target.name}: a pose is a JSON object")
     if any(k in data for k in ("LA_jpos", "RA_jpos", "Hjpos")):
+        for key in ("LA_jpos", "RA_jpos", "Hjpos"):
+            values = data.get(key)
+            if values is not None and not (isinstance(values, list) and all(_is_number(v) for v in values)):
+                raise NarrobError(f"{target.name}: {key} must be a list of angles in radians, not {values!r}")
         return pose_from_groups(data.get("LA_jpos"), data.get("RA_jpos"), data.get("Hjpos"))
     pose = dict(TPOSE)
     for name, value in data.items():
         if name not in TPOSE:
             raise NarrobError(f"{target.name}: unknown joint {name!r}")
+        if not _is_number(value):
+            raise NarrobError(f"{target.name}: {name} must be an angle in radians, not {value!r}")
         pose[name] = float(value)
     return pose
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
 def _pose_vector(pose: Mapping[str, float]) -> np.ndarray:
@@ -349,7 +367,15 @@ def playback(recording, robot: Robot, *, on_frame: FrameHook | None = None, real
         if on_frame is not None:
             on_frame(robot, float(t))
     if settle_s > 0:
-        robot.step(settle_s, realtime=realtime)
+        # Keep going for the last frame (a far one is reached only within the speed limits).
+        steps = max(1, round(settle_s * 30))
+        t = float(times[-1])
+        for _ in range(steps):
+            t += settle_s / steps
+            _send(robot, limiter.step(t, angles[-1]))
+            robot.step(settle_s / steps, realtime=realtime)
+            if on_frame is not None:
+                on_frame(robot, t)
     final = np.clip(angles[-1], limiter.lower, limiter.upper)
     error = float(np.max(np.abs(_robot_angles(robot) - final)))
     return PlaybackResult(len(sent), rec.duration_s, error, np.array(sent))

@@ -160,3 +160,34 @@ def test_dtw_recognises_gestures_and_scores_imitation():
     slow = mimic(open_source("demo:wave", seed=4, duration_s=5.0), CommandLog()).recording
     assert dtw_distance(slow, library["wave"]) < dtw_distance(slow, library["point"])
     assert dtw_distance(library["wave"], library["wave"]) == pytest.approx(0.0, abs=1e-6)
+
+
+def test_playback_keeps_moving_to_the_last_frame_while_it_settles(sim):
+    far = {"LShoulderPitch": -1.5, "LElbowYaw": 1.5, "RShoulderRoll": -1.2, "HeadYaw": 1.0}
+    rec = Recording.from_angles([0.0], far)
+    result = playback(rec, sim, settle_s=1.0)
+    # One frame far from the rest pose: only 1/30 s of motion is allowed for it, the rest
+    # of the way is covered (within the speed limits) while settling.
+    assert result.final_error_rad < 0.02
+    assert sim.angles()["LShoulderPitch"] == pytest.approx(-1.5, abs=0.02)
+
+
+def test_bad_pose_files_and_checkpoints_are_refused(tmp_path):
+    from narrob_agent.gestures.modes import load_pose
+
+    cases = {'{"HeadYaw": "abc"}': "HeadYaw must be an angle", '{"HeadYaw": [1]}': "HeadYaw must be an angle",
+             '{"HeadYaw": true}': "HeadYaw must be an angle", '{"LA_jpos": "abc"}': "LA_jpos must be a list",
+             '{"RA_jpos": [0, 0, 0, 0, null]}': "RA_jpos must be a list", "[" * 50000: "nested too deeply"}
+    for text, message in cases.items():
+        path = tmp_path / "pose.json"
+        path.write_text(text)
+        with pytest.raises(NarrobError, match=message):
+            load_pose(path)
+    (tmp_path / "binary.json").write_bytes(bytes(range(128, 256)))
+    with pytest.raises(NarrobError, match="not UTF-8"):
+        load_pose(tmp_path / "binary.json")
+    with pytest.raises(NarrobError, match="cannot read"):
+        load_pose(tmp_path)
+    for bad in (float("nan"), -1.0):
+        with pytest.raises(NarrobError, match="checkpoint"):
+            mimic("demo:wave", CommandLog(), record=tmp_path / "r.json", checkpoint_s=bad)
