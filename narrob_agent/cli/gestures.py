@@ -224,7 +224,9 @@ def playback(recording, video, realtime) -> None:
 @click.command()
 @click.argument("a", type=click.Path(dir_okay=False))
 @click.argument("b", nargs=-1, required=True, type=click.Path(dir_okay=False))
-def compare(a, b) -> None:
+@click.option("--band", type=click.IntRange(min=0), default=None,
+              help="Allow at most this many frames of warping (needed for very long gestures).")
+def compare(a, b, band) -> None:
     """DTW distance between recording A and B (or, with several B, which is closest)."""
     import math
 
@@ -232,7 +234,7 @@ def compare(a, b) -> None:
 
     query = load_recording(a)
     library = {path: load_recording(path) for path in b}
-    for name, dist in rank_gestures(query, library):
+    for name, dist in rank_gestures(query, library, band):
         click.echo(f"{dist:.4f} rad ({math.degrees(dist):.1f} deg)  {name}")
 
 

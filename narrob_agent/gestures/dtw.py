@@ -51,26 +51,44 @@ def frame_costs(a, b) -> np.ndarray:
     return (np.arccos(dots).sum(-1) + np.abs(ha[:, None] - hb[None, :])) / 5.0
 
 
+#: The most frame pairs a DTW compares (about a minute of gesture per second of work); longer
+#: gestures need a ``band``.
+MAX_CELLS = 20_000_000
+
+
 def dtw_distance(a, b, band: int | None = None) -> float:
     """The DTW distance between two gestures (Recordings or (n, 12) arrays), in radians.
 
-    ``band`` limits the warping to |i - j * n / m| <= band frames (None: no limit).
+    ``band`` limits the warping to |j - i * m / n| <= band frames (None: no limit). Costs
+    are made a row at a time (memory grows with the gestures' length, not its square).
+
+    Raises:
+        NarrobError: no frames, non-finite angles, a band too narrow, or more than
+            :data:`MAX_CELLS` frame pairs to compare.
     """
-    cost = frame_costs(a, b)
-    n, m = cost.shape
+    da, ha = gesture_features(_angles(a))
+    db, hb = gesture_features(_angles(b))
+    n, m = len(da), len(db)
+    if band is not None and (isinstance(band, bool) or not isinstance(band, (int, np.integer)) or band < 0):
+        raise NarrobError(f"DTW band {band!r} must be a whole number of frames, 0 or more")
+    cells = n * m if band is None else n * min(m, 2 * band + 2)
+    if cells > MAX_CELLS:
+        raise NarrobError(f"DTW of gestures of {n} and {m} frames compares {cells:,} frame pairs, more than "
+                          f"{MAX_CELLS:,}; give a band (frames of warping allowed), e.g. {max(1, m // 10)}")
     inf = float("inf")
     prev = [inf] * (m + 1)
     prev[0] = 0.0
-    rows = cost.tolist()
     for i in range(1, n + 1):
         cur = [inf] * (m + 1)
-        row = rows[i - 1]
         lo, hi = 1, m
         if band is not None:
             centre = i * m / n
             lo, hi = max(1, int(centre - band)), min(m, int(centre + band) + 1)
+        if lo <= hi:
+            dots = np.clip(np.einsum("ki,mki->mk", da[i - 1], db[lo - 1:hi]), -1.0, 1.0)
+            row = ((np.arccos(dots).sum(-1) + np.abs(ha[i - 1] - hb[lo - 1:hi])) / 5.0).tolist()
         for j in range(lo, hi + 1):
-            c = row[j - 1]
+            c = row[j - lo]
             best = prev[j - 1] + 2.0 * c
             up = prev[j] + c
             left = cur[j - 1] + c

@@ -191,3 +191,17 @@ def test_bad_pose_files_and_checkpoints_are_refused(tmp_path):
     for bad in (float("nan"), -1.0):
         with pytest.raises(NarrobError, match="checkpoint"):
             mimic("demo:wave", CommandLog(), record=tmp_path / "r.json", checkpoint_s=bad)
+
+
+def test_dtw_of_long_gestures_needs_a_band_and_the_band_is_checked(monkeypatch):
+    from narrob_agent.gestures import dtw
+
+    a = np.zeros((300, 12))
+    b = np.zeros((400, 12))
+    monkeypatch.setattr(dtw, "MAX_CELLS", 50_000)
+    with pytest.raises(NarrobError, match="give a band"):
+        dtw_distance(a, b)
+    assert dtw_distance(a, b, band=40) == 0.0
+    for band in (-1, 2.5, True):
+        with pytest.raises(NarrobError, match="whole number of frames"):
+            dtw_distance(a, b, band=band)
