@@ -31,6 +31,8 @@ def _angles(text: str | None) -> dict[str, float]:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise NarrobError(f"--angles: not JSON ({exc.msg} at character {exc.pos})") from None
+    except RecursionError:
+        raise NarrobError("--angles: JSON nested too deeply") from None
     if not isinstance(data, dict):
         raise NarrobError('--angles: expected a JSON object such as {"HeadYaw": 0.5}')
     pose: dict[str, float] = {}

@@ -37,7 +37,8 @@ def test_show_notes_clamped_angles_and_refuses_bad_ones(tmp_path):
     assert result.exit_code == 0 and "HeadPitch 2 is outside its limits; clamped to 0.637045" in result.output
     for angles, message in (('{"HeadYaw": NaN}', "not a finite angle"), ('{"Nose": 1}', "unknown joint"),
                             ("[1, 2]", "expected a JSON object"), ("{bad", "not JSON"),
-                            ('{"Head": [1]}', "Head takes 2 number(s)")):
+                            ('{"Head": [1]}', "Head takes 2 number(s)"), ("[" * 100000, "nested too deeply"),
+                            ('{"HeadYaw": "0.5"}', "HeadYaw takes 1 number(s)")):
         result = CliRunner().invoke(main, ["robot", "show", "--angles", angles, "--png", str(tmp_path / "x.png")])
         assert result.exit_code == 2, angles
         assert message in result.output, result.output
