@@ -69,7 +69,23 @@ def bench_batch(total: int = 240_000) -> list[list]:
                                            orientation_confidence=o)) for _ in range(2))
         rows.append(["whole pipeline, batch, the same", f"{len(p):,}", f"{best * 1000:.0f} ms",
                      f"{len(p) / best:,.0f}"])
+        rows.append(_map_command(shared, reps))
     return rows
+
+
+def _map_command(shared: Path, reps: int) -> list:
+    """``narrob map --source kinect2:FILE -o OUT`` end to end (Python start, parsing, pipeline,
+    writing) on the six real recordings ``reps`` times over, in a temporary folder."""
+    with tempfile.TemporaryDirectory() as tmp:
+        csv, out = Path(tmp) / "six-x100.csv", Path(tmp) / "angles.jsonl"
+        parts = [f.read_text().strip() for f in sorted((shared / "data" / "kinect2-labanotation").glob("*.csv"))]
+        csv.write_text("\n".join(parts * reps) + "\n")
+        frames = sum(part.count("\n") + 1 for part in parts) * reps
+        cmd = [sys.executable, "-c", "from narrob_agent.cli import main; main()",
+               "map", "--source", f"kinect2:{csv}", "-o", str(out)]
+        best = min(_timed(lambda: subprocess.run(cmd, check=True, capture_output=True)) for _ in range(2))
+    return ["`narrob map` command end to end (start, parse CSV, pipeline, write JSON lines), the same",
+            f"{frames:,}", f"{best * 1000:.0f} ms", f"{frames / best:,.0f}"]
 
 
 def _timed(fn) -> float:
