@@ -341,8 +341,13 @@ def _is_float(text: str) -> bool:
 
 
 def _state_conf(states: np.ndarray) -> np.ndarray:
-    idx = np.clip(np.nan_to_num(states, nan=0.0).round().astype(int), 0, 2)
-    return _STATE_CONFIDENCE[idx]
+    """A joint's fourth value as a confidence: a tracking state 0, 1, 2 (not tracked,
+    inferred, tracked) gives 0, 0.5, 1; a fractional value is a confidence already (some
+    Kinect v1 exports write one) and is kept, within [0, 1]."""
+    values = np.nan_to_num(np.asarray(states, dtype=float), nan=0.0, posinf=0.0, neginf=0.0)
+    whole = values == np.round(values)
+    idx = np.clip(values.round(), 0, 2).astype(int)
+    return np.where(whole, _STATE_CONFIDENCE[idx], np.clip(values, 0.0, 1.0))
 
 
 def _kinect_frames(path: Path, sep: str | None, joints: int, index: np.ndarray, tick_s: float):

@@ -267,3 +267,10 @@ def test_whole_file_reading_equals_line_by_line(tmp_path):
     skipping = open_source(f"kinect2:{path}")
     t, *_ = skipping.arrays()
     assert len(t) == 5 and skipping.frames_read == 6 and skipping.skipped == 1
+
+
+def test_fourth_values_are_tracking_states_or_confidences():
+    from narrob_agent.gestures.sources import _state_conf
+
+    got = _state_conf(np.array([0, 1, 2, 0.3, 0.5, 0.9, 1.7, -0.2, np.nan, 7]))
+    assert got.tolist() == [0.0, 0.5, 1.0, 0.3, 0.5, 0.9, 1.0, 0.0, 0.0, 1.0]
