@@ -272,17 +272,19 @@ def recording_from_json(text: str, name: str = "<recording>") -> Recording:
             raise NarrobError(f"{name}: not a gesture recording (format is {data.get('format')!r}, "
                               f"expected {FORMAT!r})")
         version = data.get("version")
-        if not isinstance(version, int) or version > VERSION or version < 1:
+        if isinstance(version, bool) or not isinstance(version, int) or version > VERSION or version < 1:
             raise NarrobError(f"{name}: unsupported recording version {version!r} (this reads {VERSION})")
         mode = data.get("mode", 0)
-        if mode not in (0, 1):
+        if isinstance(mode, bool) or mode not in (0, 1):
             raise NarrobError(f"{name}: mode is {mode!r}, expected 0 or 1")
         if data.get("units", "rad") != "rad":
             raise NarrobError(f"{name}: units are {data.get('units')!r}, only 'rad' is read")
         order = data.get("joint_order")
+        if order is not None and not isinstance(order, dict):
+            raise NarrobError(f"{name}: joint_order is not a JSON object")
         if order is not None:
             for fld, group in GROUP_FIELDS:
-                if fld in order and list(order[fld]) != list(GROUPS[group]):
+                if fld in order and (not isinstance(order[fld], list) or order[fld] != list(GROUPS[group])):
                     raise NarrobError(f"{name}: joint_order {fld} is {order[fld]}, expected {list(GROUPS[group])}")
         mirror = bool(data.get("mirror", False))
         source = str(data.get("source", ""))
@@ -301,6 +303,9 @@ def recording_from_json(text: str, name: str = "<recording>") -> Recording:
         mode = 1 if isinstance(first, dict) and ERROR_FIELDS[0] in first else 0
     frames = tuple(_parse_frame(name, obj, i, mode) for i, obj in enumerate(frames_obj))
     for i in range(1, len(frames)):
+        if (frames[i].abs_time.utcoffset() is None) != (frames[0].abs_time.utcoffset() is None):
+            raise NarrobError(f"{name}: frame {i}: AbsTime {frames[i].abs_time.isoformat()} mixes times with "
+                              "and without a UTC offset")
         if frames[i].abs_time < frames[i - 1].abs_time:
             raise NarrobError(f"{name}: frame {i}: AbsTime goes back in time")
     return Recording(frames=frames, mode=mode, mirror=mirror, source=source, config=config)

@@ -66,6 +66,13 @@ def test_mode1_frames_round_trip():
     (lambda t: t.replace('"Left_Arm": [1.5', '"Left_Arm": [NaN', 1), "NaN"),
     (lambda t: t.replace('"2026-12-13T08:30:00.123456"', '"yesterday"', 1), "frame 0: AbsTime"),
     (lambda t: t.replace('"narrob-gesture"', '"something"', 1), "not a gesture recording"),
+    (lambda t: t.replace('"2026-12-13T08:30:00.123456"', '"2026-12-13T08:30:00.123456+00:00"', 1),
+     "mixes times with and without a UTC offset"),
+    (lambda t: t.replace('"joint_order": {', '"joint_order": "Left_Arm", "x": {', 1), "joint_order is not a JSON object"),
+    (lambda t: t.replace('"Left_Arm": ["LShoulderPitch"', '"Left_Arm": 5, "y": ["LShoulderPitch"', 1),
+     "joint_order Left_Arm is 5"),
+    (lambda t: t.replace('"version": 1', '"version": true', 1), "unsupported recording version True"),
+    (lambda t: t.replace('"mode": 0', '"mode": false', 1), "mode is False"),
 ])
 def test_damaged_file_is_refused_with_name_and_position(tmp_path, damage, message):
     path = tmp_path / "rec.json"
