@@ -55,6 +55,10 @@ _PARTS = (  # (field, columns of the record order)
 
 FrameHook = Callable[[Robot, float], None]
 
+#: Playback keeps a recording's own timing, but a pause between two frames longer than this
+#: (a recording stitched from two takes, a clock jump) is shortened to it.
+MAX_PAUSE_S = 5.0
+
 
 def _as_frames(source) -> Iterable[SkeletonFrame]:
     if isinstance(source, str):
@@ -360,7 +364,7 @@ def playback(recording, robot: Robot, *, on_frame: FrameHook | None = None, real
     sent = []
     for i, (t, row) in enumerate(zip(times, angles)):
         if i:
-            robot.step(float(t - times[i - 1]), realtime=realtime)
+            robot.step(min(float(t - times[i - 1]), MAX_PAUSE_S), realtime=realtime)
         cmd = limiter.step(float(t), row)
         _send(robot, cmd)
         sent.append(cmd)

@@ -51,6 +51,8 @@ _FREE_CAMERA = {"distance": 2.3, "azimuth": 200.0, "elevation": -12.0}
 # step(realtime=True) sleeps to keep pace with the wall clock in chunks of this length,
 # and starts pacing afresh when it has fallen further behind than _REALTIME_MAX_LAG.
 _REALTIME_CHUNK = 1 / 100
+#: The longest single step() (an hour of robot time: 1.8 million physics steps).
+MAX_STEP_SECONDS = 3600.0
 _REALTIME_MAX_LAG = 0.1
 
 
@@ -169,6 +171,8 @@ class SimPepper(Robot):
     def step(self, seconds: float, realtime: bool = False) -> None:
         if not (math.isfinite(seconds) and seconds >= 0):
             raise NarrobError(f"step: {seconds!r} is not a duration in seconds")
+        if seconds > MAX_STEP_SECONDS:
+            raise NarrobError(f"step: {seconds:g} s at once is more than {MAX_STEP_SECONDS:g} s of robot time")
         dt = self.timestep
         self._pending += seconds
         steps = int(self._pending / dt + 1e-9)
@@ -201,7 +205,10 @@ class SimPepper(Robot):
             driving = self._base_speed != [0.0, 0.0, 0.0] or self._base_velocity != (0.0, 0.0, 0.0)
             if not moving and not driving:
                 self._speed[:] = 0.0
-                mujoco.mj_step(m, d, steps)  # nothing to ramp: let MuJoCo run the rest at once
+                while steps > 0:  # nothing to ramp: let MuJoCo run the rest (in int32-sized calls)
+                    n = min(steps, 1 << 30)
+                    mujoco.mj_step(m, d, n)
+                    steps -= n
                 return
             if moving:
                 self._advance_setpoints(m.opt.timestep)

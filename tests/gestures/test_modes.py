@@ -205,3 +205,17 @@ def test_dtw_of_long_gestures_needs_a_band_and_the_band_is_checked(monkeypatch):
     for band in (-1, 2.5, True):
         with pytest.raises(NarrobError, match="whole number of frames"):
             dtw_distance(a, b, band=band)
+
+
+def test_playback_shortens_a_long_pause_between_frames():
+    from datetime import datetime
+
+    from narrob_agent.gestures.modes import MAX_PAUSE_S
+    from narrob_agent.gestures.records import Mode0Frame
+
+    still = (0.0, 0.1, 0.0, -0.1, 0.0)
+    rec = Recording(tuple(Mode0Frame(datetime(2026, 1, day), still, tuple(-v for v in still), (0.0, 0.0))
+                          for day in (1, 2)))
+    robot = CommandLog()
+    playback(rec, robot, settle_s=0.0)
+    assert robot.time == MAX_PAUSE_S  # a day apart: not a day of robot time

@@ -351,3 +351,10 @@ def test_close_is_idempotent():
     robot.close()
     assert robot.render().shape == (48, 64, 3)  # a closed robot makes a new renderer if asked
     robot.close()
+
+
+def test_a_step_longer_than_an_hour_is_refused(robot):
+    with pytest.raises(NarrobError, match="more than 3600 s of robot time"):
+        robot.step(5e6)
+    robot.step(0.0)
+    assert robot.time == 0.0
