@@ -146,7 +146,7 @@ def record(robot: Robot, seconds: float, fps: float = 30.0,
     rendered and the robot stepped by ``1 / fps``, as fast as possible. Pass the result to
     :func:`write_video`: frames are made as the writer takes them, never all held at once.
     """
-    if not (seconds > 0 and fps > 0):
+    if not (0 < seconds < float("inf") and 0 < fps < float("inf")):
         raise NarrobError(f"record: {seconds!r} s at {fps!r} frames/s is not a recording")
     size = {k: v for k, v in (("width", width), ("height", height)) if v is not None}
     count = max(1, round(seconds * fps))

@@ -121,3 +121,9 @@ def test_video_writer_encodes_frame_by_frame_and_appears_only_on_close(tmp_path)
     with pytest.raises(NarrobError, match="no frames"):
         VideoWriter(tmp_path / "empty.mp4", 10).close()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["live.gif"]
+
+
+@pytest.mark.parametrize("seconds,fps", [(float("inf"), 30.0), (1.0, float("inf")), (float("nan"), 30.0), (0.0, 30.0)])
+def test_record_refuses_endless_or_empty_recordings(seconds, fps):
+    with SimPepper() as robot, pytest.raises(NarrobError, match="is not a recording"):
+        next(record(robot, seconds, fps))
