@@ -137,9 +137,11 @@ def main() -> None:
              + _report.table(["frames", "wall time", "frames/s handled", "latency p50", "latency p99", "latency max"],
                              [[stream["frames"], f"{stream['wall_s']:.2f} s", f"{stream['fps']:.1f}",
                                f"{stream['p50']:.3f} ms", f"{stream['p99']:.3f} ms", f"{stream['max']:.3f} ms"]]))
-    body += ("\n\n`map_frames` is the vectorised mapping (what `narrob map` runs per batch). The whole "
-             "pipeline is slower: spike rejection and velocity limiting are sequential by nature; they "
-             "run vectorised only over stretches where nothing is rejected or limited.")
+    body += ("\n\n`map_frames` is the vectorised mapping. The whole pipeline adds despiking, holding, "
+             "smoothing, the mirror and the limits, all vectorised: only the few frames around a rejected "
+             "spike are cleaned one by one, and the velocity limiter redoes only the frames whose "
+             "predecessor changed until nothing changes. The `narrob map` row is the command as a user "
+             "runs it, text parsing and writing included.")
     body += ("\n\nLatency: from a frame read off the pipe to its three joint-group commands given to the "
              "robot (mapping, despike, smoothing, mirror, limits, `set_targets`); physics stepping and "
              "rendering excluded. Targets: batch at least 100,000 frames/s, streaming p99 under 2 ms.")
