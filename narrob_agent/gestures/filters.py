@@ -77,6 +77,10 @@ def _window_lines(times: np.ndarray, vals: np.ndarray, rows: np.ndarray, lo: np.
     return out
 
 
+#: The longest line-of-best-fit window (10 s at 30 frames/s); the paper's k is a handful.
+MAX_K = 300
+
+
 class LineOfBestFit:
     """The paper's line-of-best-fit smoother with spike rejection, streaming or batch.
 
@@ -93,8 +97,8 @@ class LineOfBestFit:
 
     def __init__(self, k: int = 5, spike_threshold: float | None = None, max_rejections: int = 2,
                  group_size: int = 1):
-        if int(k) < 1:
-            raise NarrobError(f"line of best fit: k must be at least 1, not {k}")
+        if not 1 <= int(k) <= MAX_K:
+            raise NarrobError(f"line of best fit: k must be 1 to {MAX_K} samples, not {k}")
         self.k = int(k)
         self.spike_threshold = spike_threshold
         self.max_rejections = max_rejections

@@ -176,3 +176,9 @@ def test_map_to_a_closed_or_full_standard_output(tmp_path):
     with open("/dev/full", "w") as full:
         done = subprocess.run(cmd, stdout=full, stderr=subprocess.PIPE, text=True, timeout=60)
     assert done.returncode == 2 and done.stderr.startswith("error: standard output: cannot write")
+
+
+def test_filter_window_is_bounded():
+    for k in ("0", "301", "100000"):
+        assert "k must be 1 to 300 samples" in _error("map", "--source", "demo:wave", "--filter-k", k)
+    assert _run("map", "--source", "demo:wave", "--filter-k", "300").exit_code == 0
