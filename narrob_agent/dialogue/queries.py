@@ -35,6 +35,7 @@ QUERIES: dict[str, tuple[str, ...]] = {
     "concept_story": ("text",),
     "related": ("text",),
     "events": ("text",),
+    "about": ("text",),
     "characters": ("story",),
     "places": ("story",),
     "objects": ("story",),
@@ -84,7 +85,12 @@ def _label(item) -> str:
 
 
 #: Words that name no story in a request for one ("the storm one", "the story about ...").
-_TITLE_FILLER = frozenset("a an the one story tale about of please that with".split())
+_TITLE_FILLER = frozenset("a an the one story tale about of please that with again once more now".split())
+#: Words that name no concept when a question mentions one ("where did Milo go?").
+_NOT_CONCEPT = frozenset("""a an the this that these those of in on at to for with from by and or
+    who what where when why how which is are was were be been do does did has have had can could
+    will would shall should may might must i you he she it we they me him her us them my your his
+    its our their go went goes get got story stories one old little small big""".split())
 
 
 class KBQueries:
@@ -205,9 +211,9 @@ class KBQueries:
         one concept whose label holds all the words; with "the", the best of several such
         concepts (characters, places and things before events and stories, then the fewest
         other words: "the castle" -> "Greywater Castle", not "The Storm at Greywater Castle");
-        else the story the words name ("the kitten story"); else, for "the" and two words or
-        more, the one thing whose description holds them ("the silver bell" -> "the red
-        ribbon")."""
+        else the story the words name ("the kitten story"); else, for two words or more not
+        after "a" or "an", the one thing whose description holds them ("the silver bell",
+        "Milo's ribbon" -> "the red ribbon")."""
         if self.kb is None:
             return None
         bare = strip_article(text)
@@ -244,7 +250,7 @@ class KBQueries:
         story = self.q_story(text)  # "the kitten story" -> The Kitten Who Got Lost
         if story:
             return self.kb.concept(story[0])
-        if definite and len(want) >= 2:
+        if not re.match(r"(?i)an?\s", text.strip()) and len(want) >= 2:  # not "a silver bell"
             phrase = f" {' '.join(want)} "
             hits = sorted(((_DESCRIBED_RANK.get(c.kind, 5), c.name, c) for c in self._all_concepts
                            if phrase in f" {' '.join(_words(c.description or ''))} "),
@@ -299,6 +305,52 @@ class KBQueries:
         texts = [e.description.strip() for e in events if e.description and e.description.strip()]
         return [" ".join(t if t.endswith((".", "!", "?")) else t + "." for t in texts)] if texts else []
 
+    def _mentioned(self, text):
+        """The story concept a question mentions somewhere ("who rings the bell?" -> the golden
+        bell): all the words of its name or of its label, or its label's last word when no
+        other concept ends with that word; characters, places and things first, then the
+        most words, then the last named in the sentence."""
+        if self.kb is None:
+            return None
+        if self._all_concepts is None:
+            self._all_concepts = list(self.kb.concepts())
+        said = _words(text)
+        where = {w: i for i, w in reversed(list(enumerate(said)))}
+        heads: dict[str, list] = {}
+        for c in self._all_concepts:
+            label = [w for w in _words(c.label) if w not in _NOT_CONCEPT]
+            if label:
+                heads.setdefault(label[-1], []).append(c)
+        best = None
+        for c in self._all_concepts:
+            label = [w for w in _words(c.label) if w not in _NOT_CONCEPT]
+            name = [w for w in _words(re.sub(r"(?<=[a-z])(?=[A-Z])", " ", c.name)) if w not in _NOT_CONCEPT]
+            for words in (label, name):
+                if words and all(w in where for w in words):
+                    break
+            else:
+                words = label[-1:] if label and label[-1] in where and len(
+                    [o for o in heads[label[-1]] if _KIND_RANK.get(o.kind, 1) == _KIND_RANK.get(c.kind, 1)]) == 1 else []
+            if not words:
+                continue
+            # The last one named wins a tie: in "Milo's ribbon" the ribbon is asked about.
+            key = (_KIND_RANK.get(c.kind, 1), -len(words), -max(where[w] for w in words))
+            if best is None or key < best[0]:
+                best = (key, c)
+        return best[1] if best is not None else None
+
+    def q_about(self, text):
+        """What the robot can say about the concept a question mentions: its description,
+        then what happens to it (one row), or nothing when the question names none."""
+        c = self._mentioned(text)
+        if c is None:
+            return []
+        said = f"{c.label[:1].upper()}{c.label[1:]}: {c.description.strip()}" if c.description else c.label
+        if not said.endswith((".", "!", "?")):
+            said += "."
+        events = self.q_events(c.name) if c.kind != "Event" else []
+        return [f"{said} {events[0]}" if events else said]
+
     def _kind(self, kind, story):
         if self.kb is None:
             return []
@@ -340,7 +392,9 @@ class KBQueries:
         words = strip_article(word).lower().split()
         if not words or len(words) > 4:
             return []
-        for candidate in ("_".join(words), words[-1]):
+        # The phrase itself, or the head of a short one ("magic shoe" -> shoe); the last word
+        # of a longer one is seldom what was asked ("the weather like today" is not "today").
+        for candidate in ("_".join(words), *(words[-1:] if len(words) <= 2 else ())):
             synsets = wn.synsets(candidate)
             if synsets:
                 return [synsets[0].definition()]

@@ -54,7 +54,8 @@ def test_the_names_one_thing_of_the_stories(queries):
     assert queries("concept_label", {"text": "the magic shoe"}) == ["the magic silver shoe"]
     assert queries("concept_label", {"text": "cobbler shop"}) == ["the cobbler's shop"]  # 's dropped
     assert queries("concept_label", {"text": "the silver bell"}) == ["the red ribbon"]  # a description
-    assert queries("concept_label", {"text": "silver bell"}) == []
+    assert queries("concept_label", {"text": "a silver bell"}) == []  # the general word: a gloss
+    assert queries("concept_label", {"text": "milo ribbon"}) == ["the red ribbon"]  # "Milo's ribbon"
     assert queries("concept_label", {"text": "the kitten story"}) == ["The Kitten Who Got Lost"]
     assert queries("concept_label", {"text": "the dragon"}) == []
 
@@ -67,3 +68,14 @@ def test_events_and_characters_of_a_story_named_loosely(queries):
     assert queries("events", {"text": "the dragon"}) == []
     assert queries("characters", {"story": "the kitten story"}) == ["Grandma Nell", "Milo the kitten", "Sam", "the old owl"]
     assert queries("places", {"story": "the storm one"})[0] in {"the forest road", "the great hall", "Greywater Castle"}
+
+
+def test_the_concept_a_question_mentions(queries):
+    assert queries("about", {"text": "who rings the bell?"})[0].startswith("The golden bell: ")
+    assert "Tomas rings the golden bell" in queries("about", {"text": "who rings the bell?"})[0]
+    assert queries("about", {"text": "where did Milo go"})[0].startswith("Milo the kitten: ")
+    assert queries("about", {"text": "what is milo's ribbon"})[0].startswith("The red ribbon: ")
+    assert queries("about", {"text": "why was the queen sad"})[0].startswith("The Queen: The Queen, sad")
+    assert queries("about", {"text": "who lives in the castle"})[0].startswith("Greywater Castle: ")
+    for nothing in ("blorp", "what is the weather", "I liked the story", "who is the main character"):
+        assert queries("about", {"text": nothing}) == [], nothing
