@@ -46,18 +46,20 @@ def annotate(stories, fmt, output, jobs, parser, kb_dir, t_sim, th_e, quiet) -> 
 
         load_stanza()
     labels = open_kb(kb_dir).labels()
+    _interrupt_on_sigterm()
     failed, sentences = [], 0
     show_bar = not quiet and len(items) > 1
     results = annotate_batch(items, labels, config, fmt, out_dir, jobs)
+    brk = "\n" if show_bar else ""  # a message starts on a new line after the bar, not a blank one
     with click.progressbar(length=len(items), label="annotating", file=sys.stderr,
                            hidden=not show_bar) as bar:
         for result in results:
             bar.update(1)
             if result.warning and not quiet:
-                click.echo(f"\nwarning: {result.warning}", err=True)
+                click.echo(f"{brk}warning: {result.warning}", err=True)
             if result.error:
                 failed.append(result)
-                click.echo(f"\nerror: {result.error}", err=True)
+                click.echo(f"{brk}error: {result.error}", err=True)
                 continue
             sentences += result.sentences
             if out_dir is None:
@@ -68,6 +70,17 @@ def annotate(stories, fmt, output, jobs, parser, kb_dir, t_sim, th_e, quiet) -> 
                    err=True)
     if failed:
         sys.exit(1)
+
+
+def _interrupt_on_sigterm() -> None:
+    """``kill`` stops a batch like Ctrl-C does: the file being written is removed (no temporary
+    file is left) and the worker processes are terminated, instead of dying mid-write."""
+    import signal
+
+    def stop(_signum, _frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, stop)
 
 
 @click.group()

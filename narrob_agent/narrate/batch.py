@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import multiprocessing as mp
 import os
+import signal
 import sys
 import time
 from collections.abc import Iterable, Iterator
@@ -133,6 +134,19 @@ def _init_worker(labels: list[dict], config, single_thread: bool = False) -> Non
     except Exception as exc:  # noqa: BLE001 - a worker that dies at start is respawned forever
         _WORKER["annotator"] = None
         _WORKER["error"] = str(exc) if isinstance(exc, NarrobError) else f"{type(exc).__name__}: {exc}"
+
+
+def _raise_exit(signum, _frame) -> None:
+    raise SystemExit(128 + signum)
+
+
+def _init_pool_worker(labels: list[dict], config) -> None:
+    """A pool worker: Ctrl-C is the parent's to handle (it then terminates the pool), and the
+    SIGTERM of that termination unwinds the worker (SystemExit), so that an output file it was
+    writing is removed instead of leaving its temporary file behind."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _raise_exit)
+    _init_worker(labels, config, single_thread=True)
 
 
 def _annotator():
@@ -259,7 +273,7 @@ def annotate_batch(items: list[StoryInput], labels: Iterable, config=None, fmt: 
             plans.append(("parts", (item, len(parts))))
     _ensure_shared_caches(config)
     ctx = mp.get_context("spawn")  # fork after BLAS/torch threads have started can hang
-    with ctx.Pool(jobs, initializer=_init_worker, initargs=(data, config, True)) as pool:
+    with ctx.Pool(jobs, initializer=_init_pool_worker, initargs=(data, config)) as pool:
         results = pool.imap(_run_task, work, chunksize=1)
         for kind, plan in plans:
             if kind == "done":

@@ -119,3 +119,47 @@ def test_a_large_story_is_split_over_workers_and_joined_in_order(tmp_path, plain
     assert one.error is None and two.error is None and one.sentences == two.sentences == 40
     assert (tmp_path / "one" / "long.jsonl").read_text() == (tmp_path / "two" / "long.jsonl").read_text()
     assert len(batch.split_for_workers(story.read_text())) > 5
+
+
+def _sigterm_midway(anns):
+    """Annotation chunks for ``_write`` that deliver a SIGTERM to this process after the first."""
+    import os
+    import signal
+
+    yield anns
+    os.kill(os.getpid(), signal.SIGTERM)
+    yield anns
+
+
+def test_a_worker_terminated_mid_write_leaves_no_file(tmp_path, annotator):
+    # Pool workers turn SIGTERM (Pool.terminate after Ctrl-C) into SystemExit, so the atomic
+    # writer removes its temporary file instead of leaving it behind.
+    import signal
+
+    from narrob_agent.narrate import batch
+
+    anns = annotator.annotate_text(CINDERELLA)
+    old = signal.signal(signal.SIGTERM, batch._raise_exit)
+    try:
+        with pytest.raises(SystemExit):
+            batch._write(_sigterm_midway(anns), batch.StoryInput("a", None, "a"), "jsonl", str(tmp_path))
+    finally:
+        signal.signal(signal.SIGTERM, old)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_cli_stops_on_sigterm_like_on_ctrl_c(tmp_path, annotator):
+    import signal
+
+    from narrob_agent.cli.annotate import _interrupt_on_sigterm
+    from narrob_agent.narrate import batch
+
+    anns = annotator.annotate_text(CINDERELLA)
+    old = signal.getsignal(signal.SIGTERM)
+    try:
+        _interrupt_on_sigterm()
+        with pytest.raises(KeyboardInterrupt):
+            batch._write(_sigterm_midway(anns), batch.StoryInput("a", None, "a"), "paper", str(tmp_path))
+    finally:
+        signal.signal(signal.SIGTERM, old)
+    assert list(tmp_path.iterdir()) == []
