@@ -107,6 +107,40 @@ class KBQueries:
         self.kb = kb
         self._wordnet = wordnet
         self._all_concepts = None  # the story domain, read once (the dialogue never changes it)
+        self._by_key: dict[str, object] = {}
+        self._heads: dict[str, list] = {}
+        self._label_words: dict[str, list[str]] = {}
+        self._description_words: dict[str, str] = {}
+        self._mention: dict[str, tuple[list[str], list[str]]] = {}
+
+    def _concepts(self) -> list:
+        """Every story concept, read once, with lookups by name and label and by the last
+        word of each label (what :meth:`_mentioned` matches)."""
+        if self._all_concepts is None:
+            concepts = list(self.kb.concepts())
+            by_key = {" ".join(c.name.split()).lower(): c for c in concepts}
+            by_key.update({" ".join(c.label.split()).lower(): c for c in concepts})  # a label wins, as in kb.concept
+            heads: dict[str, list] = {}
+            mention: dict[str, tuple[list[str], list[str]]] = {}
+            for c in concepts:
+                label = [w for w in _words(c.label) if w not in _NOT_CONCEPT]
+                name = [w for w in _words(re.sub(r"(?<=[a-z])(?=[A-Z])", " ", c.name)) if w not in _NOT_CONCEPT]
+                mention[c.name] = (label, name)
+                if label:
+                    heads.setdefault(label[-1], []).append(c)
+            self._by_key, self._heads, self._mention = by_key, heads, mention
+            # Each concept's label words (without articles) and description as " w1 w2 ... ".
+            self._label_words = {c.name: _words(strip_article(c.label)) for c in concepts}
+            self._description_words = {c.name: f" {' '.join(_words(c.description or ''))} " for c in concepts}
+            self._all_concepts = concepts
+        return self._all_concepts
+
+    def _lookup(self, text):
+        """The concept whose name or label is ``text`` (case-insensitive), or None."""
+        if self.kb is None:
+            return None
+        self._concepts()
+        return self._by_key.get(" ".join(str(text).split()).lower())
 
     def __call__(self, name: str, params: dict) -> list[str]:
         if name.startswith("kb:"):
@@ -121,7 +155,7 @@ class KBQueries:
 
     # -- stories --------------------------------------------------------------------------
     def _stories(self):
-        return list(self.kb.stories()) if self.kb is not None else []
+        return [c for c in self._concepts() if c.kind == "Story"] if self.kb is not None else []
 
     def q_stories(self):
         return [_label(s) for s in self._stories()]
@@ -220,20 +254,19 @@ class KBQueries:
         if not bare:
             return None
         for candidate in (text, bare, f"the {bare}"):
-            found = self.kb.concept(candidate)
+            found = self._lookup(candidate)
             if found is not None:
                 return found
-        if self._all_concepts is None:
-            self._all_concepts = list(self.kb.concepts())
+        self._concepts()
         want = _words(bare)
         if not want:
             return None
-        exact = [c for c in self._all_concepts if _words(strip_article(c.label)) == want]
+        exact = [c for c in self._all_concepts if self._label_words[c.name] == want]
         if exact:
             return exact[0]
         partial = []
         for c in self._all_concepts:
-            label = _words(strip_article(c.label))
+            label = self._label_words[c.name]
             if set(want) <= set(label):
                 partial.append((_KIND_RANK.get(c.kind, 1), len(label) - len(want), c))
         # "the castle" means one thing of the stories; a bare "castle" or "a kitten" is the
@@ -249,11 +282,11 @@ class KBQueries:
             return None
         story = self.q_story(text)  # "the kitten story" -> The Kitten Who Got Lost
         if story:
-            return self.kb.concept(story[0])
+            return self._lookup(story[0])
         if not re.match(r"(?i)an?\s", text.strip()) and len(want) >= 2:  # not "a silver bell"
             phrase = f" {' '.join(want)} "
             hits = sorted(((_DESCRIBED_RANK.get(c.kind, 5), c.name, c) for c in self._all_concepts
-                           if phrase in f" {' '.join(_words(c.description or ''))} "),
+                           if phrase in self._description_words[c.name]),
                           key=lambda t: t[:2])
             if hits and (len(hits) == 1 or hits[0][0] != hits[1][0]):
                 return hits[0][2]
@@ -275,7 +308,7 @@ class KBQueries:
         c = self._concept(text)
         if c is None or not c.story:
             return []
-        story = self.kb.concept(c.story)
+        story = self._lookup(c.story)
         return [story.label if story is not None else c.story]
 
     def q_related(self, text):
@@ -284,7 +317,7 @@ class KBQueries:
             return []
         out = []
         for name in c.related:
-            other = self.kb.concept(name)
+            other = self._lookup(name)
             out.append(other.label if other is not None else name)
         return out
 
@@ -297,9 +330,9 @@ class KBQueries:
         if c.kind == "Event":
             events = [c]
         else:
-            story = c if c.kind == "Story" else (self.kb.concept(c.story) if c.story else None)
+            story = c if c.kind == "Story" else (self._lookup(c.story) if c.story else None)
             order = list(story.related) if story is not None else list(c.related)
-            events = [e for e in (self.kb.concept(n) for n in order) if e is not None and e.kind == "Event"]
+            events = [e for e in (self._lookup(n) for n in order) if e is not None and e.kind == "Event"]
             if c.kind != "Story":
                 events = [e for e in events if e.name in c.related or c.name in e.related]
         texts = [e.description.strip() for e in events if e.description and e.description.strip()]
@@ -312,19 +345,13 @@ class KBQueries:
         most words, then the last named in the sentence."""
         if self.kb is None:
             return None
-        if self._all_concepts is None:
-            self._all_concepts = list(self.kb.concepts())
+        self._concepts()
+        heads = self._heads
         said = _words(text)
         where = {w: i for i, w in reversed(list(enumerate(said)))}
-        heads: dict[str, list] = {}
-        for c in self._all_concepts:
-            label = [w for w in _words(c.label) if w not in _NOT_CONCEPT]
-            if label:
-                heads.setdefault(label[-1], []).append(c)
         best = None
         for c in self._all_concepts:
-            label = [w for w in _words(c.label) if w not in _NOT_CONCEPT]
-            name = [w for w in _words(re.sub(r"(?<=[a-z])(?=[A-Z])", " ", c.name)) if w not in _NOT_CONCEPT]
+            label, name = self._mention[c.name]
             for words in (label, name):
                 if words and all(w in where for w in words):
                     break
@@ -358,12 +385,12 @@ class KBQueries:
         # "the kitten story", "the storm one": the story as a request for it would find it.
         chosen = self.q_story(story) if want else []
         rows = []
-        for c in self.kb.concepts(kind):
+        for c in (c for c in self._concepts() if c.kind == kind):
             if chosen:
                 if str(c.story) != chosen[0]:
                     continue
             elif want:
-                parent = self.kb.concept(c.story) if c.story else None
+                parent = self._lookup(c.story) if c.story else None
                 names = {str(c.story).casefold()} | ({parent.label.casefold()} if parent else set())
                 if not any(want == n or want in n for n in names):
                     continue
