@@ -286,7 +286,11 @@ def word_weights(sentence: Sentence, window: int, negation: float, intensifier: 
     """(lemma, weight) of each content word: 1, times ``negation`` when a negator precedes it
     (or governs it) within ``window`` tokens, times ``intensifier`` after an intensifier."""
     toks = sentence.tokens
-    lemmas = [_lemma(t) for t in toks]
+    lexicon = nrc_lexicon()
+    # The parser's lemma, unless only the word as written is an NRC word ("overjoyed" is one,
+    # spaCy's lemma "overjoy" is not): the lexicon words must be found as the lexicon has them.
+    lemmas = [t.text.lower() if (lem := _lemma(t)) not in lexicon and t.text.lower() in lexicon else lem
+              for t in toks]
     negated_heads = {t.head for t, l in zip(toks, lemmas) if l in _NEGATORS and t.head >= 0}
     out = []
     for k, tok in enumerate(toks):

@@ -88,3 +88,13 @@ def test_lexicon_baseline_counts_nrc_words(parser):
     baseline = LexiconBaseline()
     sad, none = baseline.moods([parser.parse("She began to weep.")[0], parser.parse("Xyzzy plugh.")[0]])
     assert sad.emotion == "sadness" and none.emotion == "neutral"
+
+
+def test_a_word_the_lexicon_has_only_as_written_counts_as_a_lexicon_word(parser):
+    # spaCy lemmatises "overjoyed" to "overjoy", which the NRC lexicon does not have.
+    from narrob_agent.narrate.emotion import nrc_lexicon, word_weights
+
+    (sent,) = parser.parse("The miller was overjoyed.")
+    words = [w for w, _ in word_weights(sent, 3, 0.0, 1.5)]
+    assert "overjoyed" in nrc_lexicon() and "overjoy" not in nrc_lexicon()
+    assert words == ["miller", "overjoyed"]
