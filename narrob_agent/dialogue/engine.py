@@ -131,7 +131,8 @@ class DialogueEngine:
     def turn(self, session_id: str, text: str) -> TurnResult:
         """Answer one user turn."""
         text = clean_text(text)
-        return self._run(session_id, "input", text, UserSaid(text), split_sentences(text))
+        return self._run(session_id, "input", text, UserSaid(text),
+                         split_sentences(text, self.kernel.getBotPredicate("name")))
 
     def report(self, session_id: str, outcome: str, predicates: Mapping[str, object] | None = None
                ) -> TurnResult:

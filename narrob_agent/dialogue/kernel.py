@@ -87,9 +87,27 @@ def clean_text(text: str) -> str:
     return " ".join("".join(out).split())
 
 
-def split_sentences(text: str) -> list[str]:
-    """Sentences of a user turn (at most :data:`MAX_SENTENCES`; the last takes the rest)."""
-    parts = [p.strip() for p in re.split(r"(?<=[.!?])\s+", text) if p.strip()]
+#: Words that alone make no sentence but address or lead into the next one ("NarRob! Pay
+#: attention...", "Okay. End of gesture"): such a part is joined to the sentence after it.
+ADDRESS_WORDS = frozenset("ok okay so now please dear well um uh hmm and".split())
+
+
+def split_sentences(text: str, bot_name: str = "NarRob") -> list[str]:
+    """Sentences of a user turn (at most :data:`MAX_SENTENCES`; the last takes the rest).
+
+    A part made only of the bot's name and :data:`ADDRESS_WORDS` is joined to the next
+    sentence, so "NarRob! Pay attention to this new gesture!" is one request."""
+    raw = [p.strip() for p in re.split(r"(?<=[.!?])\s+", text) if p.strip()]
+    address = ADDRESS_WORDS | {bot_name.lower()}
+    parts: list[str] = []
+    carry = ""
+    for i, part in enumerate(raw):
+        words = re.findall(r"[^\W_]+", part.lower())
+        if i < len(raw) - 1 and words and all(w in address for w in words):
+            carry += part + " "
+            continue
+        parts.append(carry + part)
+        carry = ""
     if len(parts) > MAX_SENTENCES:
         parts = parts[:MAX_SENTENCES - 1] + [" ".join(parts[MAX_SENTENCES - 1:])]
     return parts or ([text] if text else [])

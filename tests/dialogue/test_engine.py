@@ -242,3 +242,15 @@ def test_long_sessions_are_compacted_without_changing_them(tmp_path, monkeypatch
     assert resumed.predicates("long")["answer"] == "v29"
     assert resumed.turn("long", "green").reply == "I like green too."
     assert before.predicates["answer"] == "v29"
+
+
+def test_an_address_alone_joins_the_next_sentence():
+    from narrob_agent.dialogue.kernel import split_sentences
+
+    assert split_sentences("NARROB!!! Pay attention to this new gesture!") == [
+        "NARROB!!! Pay attention to this new gesture!"]
+    assert split_sentences("Okay. End of gesture.") == ["Okay. End of gesture."]
+    assert split_sentences("Hey Pepper! Hi.", bot_name="Pepper") == ["Hey Pepper!", "Hi."]
+    assert split_sentences("Pepper. Hi.", bot_name="Pepper") == ["Pepper. Hi."]
+    assert split_sentences("Yes. Call it wave.") == ["Yes.", "Call it wave."]
+    assert split_sentences("NarRob!") == ["NarRob!"]  # alone it stays a turn of its own
