@@ -101,18 +101,26 @@ def decode_story(data: bytes, name: str) -> tuple[str, str | None]:
     return text, None
 
 
+def _too_big(name: str, size: float) -> NarrobError:
+    return NarrobError(f"{name}: {size / 1e6:.0f} MB is more than the {MAX_FILE_BYTES / 1e6:.0f} MB a story may have")
+
+
 def read_story(item: StoryInput) -> tuple[str, str | None]:
+    # At most MAX_FILE_BYTES + 1 bytes are read: a pipe, standard input or a device such as
+    # /dev/zero has no size to check beforehand and must not fill the memory.
     if item.path is None:
-        data = sys.stdin.buffer.read()
+        data = sys.stdin.buffer.read(MAX_FILE_BYTES + 1)
     else:
         try:
             size = item.path.stat().st_size
             if size > MAX_FILE_BYTES:
-                raise NarrobError(f"{item.name}: {size / 1e6:.0f} MB is more than the "
-                                  f"{MAX_FILE_BYTES / 1e6:.0f} MB a story may have")
-            data = item.path.read_bytes()
+                raise _too_big(item.name, size)
+            with open(item.path, "rb") as handle:
+                data = handle.read(MAX_FILE_BYTES + 1)
         except OSError as exc:
             raise NarrobError(f"{item.name}: cannot read ({exc.strerror or exc})") from None
+    if len(data) > MAX_FILE_BYTES:
+        raise NarrobError(f"{item.name}: more than the {MAX_FILE_BYTES / 1e6:.0f} MB a story may have")
     return decode_story(data, item.name)
 
 

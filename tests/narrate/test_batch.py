@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
@@ -163,3 +164,16 @@ def test_the_cli_stops_on_sigterm_like_on_ctrl_c(tmp_path, annotator):
     finally:
         signal.signal(signal.SIGTERM, old)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_device_without_a_size_is_read_only_up_to_the_limit(monkeypatch):
+    # /dev/zero's size is 0 and it never ends: it must not be read into memory whole.
+    import os
+
+    from narrob_agent.narrate import batch
+
+    if not os.path.exists("/dev/zero"):
+        pytest.skip("no /dev/zero here")
+    monkeypatch.setattr(batch, "MAX_FILE_BYTES", 1000)
+    with pytest.raises(NarrobError, match="/dev/zero: more than the"):
+        batch.read_story(batch.StoryInput("/dev/zero", Path("/dev/zero"), "zero"))
