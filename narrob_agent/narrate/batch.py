@@ -101,8 +101,9 @@ def decode_story(data: bytes, name: str) -> tuple[str, str | None]:
     return text, None
 
 
-def _too_big(name: str, size: float) -> NarrobError:
-    return NarrobError(f"{name}: {size / 1e6:.0f} MB is more than the {MAX_FILE_BYTES / 1e6:.0f} MB a story may have")
+def _too_big(name: str, size: float | None = None) -> NarrobError:
+    what = "more" if size is None else f"{size / 1e6:.0f} MB is more"
+    return NarrobError(f"{name}: {what} than the {MAX_FILE_BYTES / 1e6:.0f} MB a story may have")
 
 
 def read_story(item: StoryInput) -> tuple[str, str | None]:
@@ -120,7 +121,7 @@ def read_story(item: StoryInput) -> tuple[str, str | None]:
         except OSError as exc:
             raise NarrobError(f"{item.name}: cannot read ({exc.strerror or exc})") from None
     if len(data) > MAX_FILE_BYTES:
-        raise NarrobError(f"{item.name}: more than the {MAX_FILE_BYTES / 1e6:.0f} MB a story may have")
+        raise _too_big(item.name)
     return decode_story(data, item.name)
 
 
