@@ -36,6 +36,11 @@ def annotate(stories, fmt, output, jobs, parser, kb_dir, t_sim, th_e, quiet) -> 
     out_dir = None if output == "-" else Path(output)
     if out_dir is not None and out_dir.exists() and not out_dir.is_dir():
         raise NarrobError(f"{out_dir}: -o must be a folder (or - for standard output)")
+    if out_dir is not None:
+        try:
+            out_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise NarrobError(f"{out_dir}: cannot make the output folder ({exc.strerror or exc})") from None
     config = AnnotatorConfig(parser=parser)
     if t_sim is not None:
         config = dataclasses.replace(config, gestures=GestureConfig(t_sim=t_sim))

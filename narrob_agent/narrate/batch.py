@@ -174,8 +174,15 @@ def _annotate_one(item: StoryInput, text: str | None, fmt: str, out_dir: str | N
         return FileResult(item.name, output, count, time.perf_counter() - t0, None, warning)
     except NarrobError as exc:
         return FileResult(item.name, None, 0, time.perf_counter() - t0, str(exc))
+    except OSError as exc:  # writing the output (a full disk, a folder that cannot be made)
+        return FileResult(item.name, None, 0, time.perf_counter() - t0, _os_error(item.name, exc))
     except Exception as exc:  # noqa: BLE001 - one bad file must not stop the batch
         return FileResult(item.name, None, 0, time.perf_counter() - t0, f"{item.name}: {type(exc).__name__}: {exc}")
+
+
+def _os_error(name: str, exc: OSError) -> str:
+    where = f" ({exc.filename})" if exc.filename else ""
+    return f"{name}: cannot write the output{where}: {exc.strerror or exc}"
 
 
 def _star(args) -> FileResult:
@@ -319,10 +326,11 @@ def _join_parts(item: StoryInput, parts: Iterator, fmt: str, out_dir: str | None
 
     try:
         output, count = _write(chunks(), item, fmt, out_dir)
-    except _PartFailed as exc:
+    except (_PartFailed, NarrobError, OSError) as exc:
         for _rest in parts:  # keep the result stream in step for the files after this one
             pass
-        return FileResult(item.name, None, 0, time.perf_counter() - t0, f"{item.name}: {exc}")
+        why = _os_error(item.name, exc) if isinstance(exc, OSError) else f"{item.name}: {exc}"
+        return FileResult(item.name, None, 0, time.perf_counter() - t0, why)
     return FileResult(item.name, output, count, time.perf_counter() - t0)
 
 

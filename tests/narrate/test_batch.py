@@ -177,3 +177,14 @@ def test_a_device_without_a_size_is_read_only_up_to_the_limit(monkeypatch):
     monkeypatch.setattr(batch, "MAX_FILE_BYTES", 1000)
     with pytest.raises(NarrobError, match="/dev/zero: more than the"):
         batch.read_story(batch.StoryInput("/dev/zero", Path("/dev/zero"), "zero"))
+
+
+def test_an_output_folder_that_cannot_be_made_is_one_clear_line(stories, tmp_path, plain_labels):
+    (tmp_path / "file").write_text("x")
+    bad = tmp_path / "file" / "out"  # under a file: no folder can be made there
+    (result,) = annotate_batch(collect_inputs([str(stories / "storm.txt")]), plain_labels, fmt="paper",
+                               out_dir=bad)
+    assert result.error.endswith(f"cannot write the output ({bad}): Not a directory")
+    cli = CliRunner().invoke(main, ["annotate", str(stories / "storm.txt"), "-o", str(bad),
+                                    "--kb", str(tmp_path / "kb")])
+    assert cli.exit_code == 2 and cli.output == f"error: {bad}: cannot make the output folder (Not a directory)\n"
