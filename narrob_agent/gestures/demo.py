@@ -13,6 +13,14 @@ Gestures (arm directions in the body frame: X forward, Y the person's left, Z up
 ``arms-up`` both arms raised forward to straight overhead and lowered; ``t-pose`` both arms
 raised sideways to horizontal and held; ``point`` the right arm straight, pointing forward
 and a little to the left at shoulder height; ``rest`` standing with the arms down.
+
+Body-gesture commands (:mod:`narrob_agent.gestures.commands`): ``follow`` the salute-like
+Follow pose (right upper arm out sideways at 135 degrees from the shoulder-to-torso line,
+forearm bent up at 90 degrees in the body plane) for 1.6 s, then walking away from the
+sensor for 4 s (0.3 m/s, a little to the sensor's left; less if the performance ends first); ``stop`` the right
+arm stretched toward the sensor; ``follow-stop`` the Follow pose, a walk away, and the Stop
+arm (aimed at a robot 0.8 m away, one that followed) for the last 2.5 s (give it ``duration_s=14`` or so). Only these performers walk; the
+others stand where they start.
 """
 
 from __future__ import annotations
@@ -104,9 +112,68 @@ def _still(t, duration):
     return _rest(len(t))
 
 
+def _window(t, start, end, ramp=0.3):
+    """0 outside [start, end], 1 inside, with smooth ramps of ``ramp`` seconds inside the window."""
+    up = np.clip((t - start) / ramp, 0.0, 1.0)
+    down = np.clip((end - t) / ramp, 0.0, 1.0)
+    w = np.minimum(up, down)
+    return w * w * (3 - 2 * w)
+
+
+# The Follow pose of the right arm. The right shoulder sits 0.18 m to the side of and
+# 0.27 m above the torso point, so the shoulder-to-torso line is (0, 0.555, -0.832) in the
+# body frame; an upper arm raised 11.3 degrees above horizontal, out to the side, makes
+# 135 degrees with it, and a forearm perpendicular to it in the body plane makes 90.
+_SALUTE_ELEV = math.radians(11.3)
+_SALUTE_U = np.array([0.0, -math.cos(_SALUTE_ELEV), math.sin(_SALUTE_ELEV)])
+_SALUTE_F = np.array([0.0, math.sin(_SALUTE_ELEV), math.cos(_SALUTE_ELEV)])
+# The Stop arm: from the right shoulder (0.18 m right, about 0.37 m above the sensor's
+# height) straight at a sensor 2.3 m ahead (``stop``), or at a robot that followed to
+# 0.8 m (``follow-stop``).
+_STOP_DIR = _unit(np.array([2.3, 0.18, -0.37]))
+_STOP_DIR_NEAR = _unit(np.array([0.8, 0.18, -0.37]))
+_FOLLOW_POSE_S = (0.2, 1.8)
+_WALK_SPEED_MPS = 0.3     # slower than Pepper's base (0.35 m/s), so it can catch up
+_WALK_S = 4.0
+_WALK_DIR = _unit(np.array([0.25, 0.0, 1.0]))      # camera frame: away, a little to the sensor's left
+_STOP_HOLD_S = 2.5
+
+
+def _right_arm(t, u_to, f_to, w):
+    uL, fL, uR, fR = _rest(len(t))
+    return uL, fL, _blend(_mirror(_REST_U), u_to, w), _blend(_mirror(_REST_F), f_to, w)
+
+
+def _follow(t, duration):
+    return _right_arm(t, _SALUTE_U, _SALUTE_F, _window(t, *_FOLLOW_POSE_S))
+
+
+def _stop(t, duration):
+    return _right_arm(t, _STOP_DIR, _STOP_DIR, _envelope(t, duration, ramp=0.5))
+
+
+def _follow_stop(t, duration):
+    salute = _window(t, *_FOLLOW_POSE_S)
+    stop = _window(t, duration - _STOP_HOLD_S, duration + 1.0)
+    uL, fL, uR, fR = _right_arm(t, _SALUTE_U, _SALUTE_F, salute)
+    return uL, fL, _blend(uR, _STOP_DIR_NEAR, stop), _blend(fR, _STOP_DIR_NEAR, stop)
+
+
+def _walk(t, start, end):
+    """(n, 3) camera-frame displacement of a walk at _WALK_SPEED_MPS between two times."""
+    walked = _WALK_SPEED_MPS * (np.clip(t, start, max(start, end)) - start)
+    return walked[:, None] * _WALK_DIR
+
+
 PERFORMERS: dict[str, Callable] = {
     "wave": _wave, "come-here": _come_here, "arms-up": _arms_up, "t-pose": _t_pose, "point": _point,
-    "rest": _still,
+    "rest": _still, "follow": _follow, "stop": _stop, "follow-stop": _follow_stop,
+}
+#: Performers that walk: camera-frame displacement of the torso (n, 3) from (t, duration).
+WALKS: dict[str, Callable] = {
+    "follow": lambda t, d: _walk(t, _FOLLOW_POSE_S[1] + 0.4, min(_FOLLOW_POSE_S[1] + 0.4 + _WALK_S, d - 1.0)),
+    "follow-stop": lambda t, d: _walk(t, _FOLLOW_POSE_S[1] + 0.4,
+                                      min(_FOLLOW_POSE_S[1] + 0.4 + _WALK_S, d - _STOP_HOLD_S - 0.5)),
 }
 
 
@@ -131,6 +198,8 @@ def performer_arrays(name: str, duration_s: float = 4.0, fps: float = 30.0, seed
     lean = 0.03 * np.sin(2 * np.pi * 0.17 * t + rng.uniform(0, 2 * np.pi))
     origin = np.array([rng.uniform(-0.2, 0.2), 0.1, 2.3]) + 0.01 * np.stack(
         [np.sin(2 * np.pi * 0.2 * t), np.zeros_like(t), np.cos(2 * np.pi * 0.15 * t)], -1)
+    if name in WALKS:
+        origin = origin + WALKS[name](t, duration_s)
     pos = skeleton_from_directions(uL, fL, uR, fR, BodySize(), yaw, lean, origin)
     pos = pos + rng.normal(0.0, noise_m, pos.shape)
     conf = np.ones((n, 15))
