@@ -164,10 +164,10 @@ def _annotator():
     return _WORKER["annotator"]
 
 
-def _annotate_one(item: StoryInput, text: str | None, fmt: str, out_dir: str | None) -> FileResult:
+def _annotate_one(item: StoryInput, text: str | None, fmt: str, out_dir: str | None,
+                  warning: str | None = None) -> FileResult:
     t0 = time.perf_counter()
     try:
-        warning = None
         if text is None:
             text, warning = read_story(item)
         output, count = _write(_annotate_in_parts(text, item.name), item, fmt, out_dir)
@@ -248,17 +248,17 @@ def annotate_batch(items: list[StoryInput], labels: Iterable, config=None, fmt: 
     config = config or AnnotatorConfig()
     data = labels_as_data(labels)
     out = None if out_dir is None else str(out_dir)
-    # Standard input is read here: worker processes do not share it.
-    tasks = []
+    # Standard input is read here: worker processes do not share it. Its warning (empty) is
+    # passed on; its error is reported in its place among the results.
+    tasks, early = [], {}
     for item in items:
-        text = None
+        text = warning = None
         if item.path is None:
             try:
-                text, _warning = read_story(item)
+                text, warning = read_story(item)
             except NarrobError as exc:
-                yield FileResult(item.name, None, 0, 0.0, str(exc))
-                continue
-        tasks.append((item, text, fmt, out))
+                early[len(tasks)] = FileResult(item.name, None, 0, 0.0, str(exc))
+        tasks.append((item, text, fmt, out, warning))
     big = any(item.path is not None and _size(item.path) > 2 * PART_CHARS for item, *_rest in tasks)
     if not big:
         jobs = min(jobs, max(1, len(tasks)))
@@ -266,13 +266,16 @@ def annotate_batch(items: list[StoryInput], labels: Iterable, config=None, fmt: 
         _init_worker(data, config)
         if _WORKER.get("annotator") is None:
             raise NarrobError(f"the annotator could not be built: {_WORKER.get('error')}")
-        for task in tasks:
-            yield _annotate_one(*task)
+        for k, task in enumerate(tasks):
+            yield early[k] if k in early else _annotate_one(*task)
         return
     # A large story is cut into parts at paragraph breaks, so that it too is spread over the
     # workers; its parts come back in order and are joined, rendered and written here.
     work, plans = [], []
-    for item, text, fmt_, out_ in tasks:
+    for k, (item, text, fmt_, out_, warning) in enumerate(tasks):
+        if k in early:
+            plans.append(("done", early[k]))
+            continue
         parts = None
         if item.path is not None and _size(item.path) > 2 * PART_CHARS:
             try:
@@ -282,7 +285,7 @@ def annotate_batch(items: list[StoryInput], labels: Iterable, config=None, fmt: 
                 plans.append(("done", FileResult(item.name, None, 0, 0.0, str(exc))))
                 continue
         if parts is None or len(parts) < 2:
-            work.append(("file", (item, text, fmt_, out_)))
+            work.append(("file", (item, text, fmt_, out_, warning)))
             plans.append(("file", None))
         else:
             work.extend(("part", p[::-1]) for p in parts)

@@ -188,3 +188,16 @@ def test_an_output_folder_that_cannot_be_made_is_one_clear_line(stories, tmp_pat
     cli = CliRunner().invoke(main, ["annotate", str(stories / "storm.txt"), "-o", str(bad),
                                     "--kb", str(tmp_path / "kb")])
     assert cli.exit_code == 2 and cli.output == f"error: {bad}: cannot make the output folder (Not a directory)\n"
+
+
+def test_empty_standard_input_is_a_warning_and_a_bad_one_keeps_its_place(stories, plain_labels, monkeypatch):
+    import io
+    import sys
+
+    monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(b"")))
+    (result,) = annotate_batch(collect_inputs(["-"]), plain_labels, fmt="paper")
+    assert result.error is None and result.warning == "<stdin>: the file is empty; nothing to annotate"
+    monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(b"\x00")))
+    results = list(annotate_batch(collect_inputs([str(stories / "storm.txt"), "-"]), plain_labels, fmt="paper"))
+    assert [r.name for r in results] == [str(stories / "storm.txt"), "<stdin>"]
+    assert results[0].error is None and "binary file" in results[1].error
