@@ -242,6 +242,14 @@ def bfs_order(sentence: Sentence) -> list[int]:
     return rank
 
 
+def _degree_modifier(tokens, i: int) -> bool:
+    """Whether token ``i`` is an adverb that only grades an adjective or adverb ("no" in "no
+    longer", "little" in "a little more"): such a word is not said for itself, so a one-word
+    label (the head shake of ``no``) does not fire on it."""
+    tok = tokens[i]
+    return tok.pos == "ADV" and 0 <= tok.head < len(tokens) and tok.head != i and tokens[tok.head].pos in ("ADV", "ADJ")
+
+
 class GestureMatcher:
     """Finds the gesture tags of sentences (direct label matches, then verb similarity)."""
 
@@ -271,7 +279,7 @@ class GestureMatcher:
         while i < len(tokens):
             hit = None
             for n in range(min(self.lexicon.max_words, len(tokens) - i), 0, -1):
-                if n == 1 and tokens[i].pos in _SKIP_POS:
+                if n == 1 and (tokens[i].pos in _SKIP_POS or _degree_modifier(tokens, i)):
                     break
                 if tokens[i].pos in ("PUNCT", "SPACE"):
                     break

@@ -106,3 +106,11 @@ def test_a_more_general_verb_does_not_trigger_a_specific_label(parser):
     assert _tags(GestureMatcher(lexicon), parser, text) == []
     tags = _tags(GestureMatcher(lexicon, GestureConfig(general_verbs=True)), parser, text)
     assert [(t.gesture, t.score) for t in tags] == [("FollowGesture", 0.5)]
+
+
+def test_a_label_word_that_only_grades_another_does_not_fire(annotator):
+    # "no" in "no longer" grades "longer"; "No, wife" is said for itself.
+    (graded,) = annotator.annotate_text("How are we to feed them, when we no longer have anything?")
+    assert "NoGesture" not in [g.gesture for g in graded.gestures]
+    (said,) = annotator.annotate_text("No, wife, said the man.")
+    assert said.gesture is not None and said.gesture.gesture == "NoGesture"
