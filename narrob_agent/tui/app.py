@@ -86,6 +86,7 @@ class NarrobApp(App):
         self.session = session
         self.show_robot = show_robot
         self.transcript: list[tuple[str, str]] = []   # (speaker, text), for the view and tests
+        self.turns_shown = 0                            # turns whose results are on screen
         # One thread owns the agent, hence MuJoCo and its renderer.
         self._pool = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="narrob-agent")
 
@@ -146,6 +147,7 @@ class NarrobApp(App):
 
     def on_narrob_app_turn_done(self, message: TurnDone) -> None:
         view = message.view
+        self.turns_shown += 1
         if view.error:
             self._say("NarRob", f"(something went wrong: {view.error})")
             return

@@ -11,9 +11,14 @@ from narrob_agent.tui import NarrobApp
 from narrob_agent.tui.halfblock import UPPER_HALF, image_to_lines
 
 
-async def _settle(pilot) -> None:
-    await pilot.app.workers.wait_for_complete()
-    await pilot.pause()
+async def _settle(pilot, turns: int) -> None:
+    """Wait until ``turns`` turns (the greeting included) are on screen, however slow the machine."""
+    for _ in range(600):
+        await pilot.app.workers.wait_for_complete()
+        await pilot.pause(0.05)
+        if pilot.app.turns_shown >= turns:
+            return
+    raise AssertionError(f"only {pilot.app.turns_shown} of {turns} turns were shown")
 
 
 def _app(tmp_path, robot: bool = True) -> NarrobApp:
@@ -38,10 +43,10 @@ def test_half_blocks_carry_two_pixels_a_cell():
 async def test_greets_and_answers_typed_questions(tmp_path):
     app = _app(tmp_path, robot=False)
     async with app.run_test(size=(120, 40)) as pilot:
-        await _settle(pilot)
+        await _settle(pilot, 1)
         assert any("NarRob" in line for line in _said(app))   # the greeting
         await pilot.press(*"what stories do you know", "enter")
-        await _settle(pilot)
+        await _settle(pilot, 2)
         assert ("You", "what stories do you know") in app.transcript
         answer = _said(app)[-1].lower()
         stories = [c.label.lower() for c in app._agent.kb.stories()]
@@ -51,13 +56,13 @@ async def test_greets_and_answers_typed_questions(tmp_path):
 async def test_acquisition_dialog_records_plays_back_and_draws_the_robot(tmp_path):
     app = _app(tmp_path, robot=True)
     async with app.run_test(size=(120, 40)) as pilot:
-        await _settle(pilot)
+        await _settle(pilot, 1)
         view = app.query_one("#robot")
         assert view.frame is not None and view.frame.shape[1] == view.size.width
         before = view.frame.copy()
-        for line in ("NarRob, please pay attention to this new gesture", "End of gesture"):
+        for turns, line in enumerate(("NarRob, please pay attention to this new gesture", "End of gesture"), 2):
             await pilot.press(*line, "enter")
-            await _settle(pilot)
+            await _settle(pilot, turns)
         chat = "\n".join(_said(app)).lower()
         assert "recording" in chat and "acquired a new gesture" in chat
         assert any(a.startswith("PlayBack") for a in _actions(app))
