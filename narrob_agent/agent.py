@@ -17,22 +17,12 @@ from dataclasses import dataclass
 from narrob_agent.dialogue import actions as A
 from narrob_agent.dialogue.engine import DialogueEngine, TurnResult
 from narrob_agent.errors import NarrobError
+from narrob_agent.narrate.expression import express
 
 log = logging.getLogger(__name__)
 
 #: Most engine round trips (turn + reported outcomes) for one user turn.
 MAX_ROUNDS = 12
-
-#: How each emotion shows: eye LED colour (RGB in [0, 1]) and head pitch (rad, + is down).
-EXPRESSIONS: dict[str, tuple[tuple[float, float, float], float]] = {
-    "joy": ((1.0, 0.85, 0.1), -0.15),
-    "sadness": ((0.1, 0.2, 0.9), 0.3),
-    "anger": ((1.0, 0.05, 0.0), 0.1),
-    "fear": ((0.6, 0.1, 0.9), 0.2),
-    "surprise": ((1.0, 1.0, 1.0), -0.25),
-    "disgust": ((0.2, 0.8, 0.1), 0.15),
-    "neutral": ((0.2, 0.6, 1.0), 0.0),
-}
 
 
 @dataclass(frozen=True)
@@ -277,9 +267,7 @@ class Agent:
     def _express(self, emotion: str) -> None:
         if self.robot is None:
             return
-        rgb, pitch = EXPRESSIONS.get(emotion, EXPRESSIONS["neutral"])
-        self.robot.set_led("eyes", rgb)
-        self.robot.set_targets("HeadPitch", [pitch])
+        express(self.robot, emotion)
         self.robot.step(0.3)
 
     def _do_ExpressEmotion(self, session, action):

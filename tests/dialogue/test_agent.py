@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import math
 
-from narrob_agent.agent import EXPRESSIONS, build_agent
+from narrob_agent.agent import build_agent
+from narrob_agent.narrate.expression import EXPRESSIONS
 from narrob_agent.robot.joints import JOINT_LIMITS
 
 
