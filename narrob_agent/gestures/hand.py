@@ -45,6 +45,9 @@ def load_depth_png(path: str | os.PathLike, depth_unit_m: float = DEPTH_UNIT_SR3
     """A 16-bit depth PNG as float32 metres (0 = no reading)."""
     import imageio.v3 as iio
 
+    if not (isinstance(depth_unit_m, (int, float)) and math.isfinite(depth_unit_m) and depth_unit_m > 0):
+        raise NarrobError(f"depth image {path}: the depth unit must be a positive number of metres; "
+                          f"got {depth_unit_m!r}")
     try:
         raw = iio.imread(path)
     except FileNotFoundError:
