@@ -17,6 +17,8 @@ import signal
 import sys
 import time
 from collections.abc import Iterable, Iterator
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -286,21 +288,49 @@ def annotate_batch(items: list[StoryInput], labels: Iterable, config=None, fmt: 
                 continue
         if parts is None or len(parts) < 2:
             work.append(("file", (item, text, fmt_, out_, warning)))
-            plans.append(("file", None))
+            plans.append(("file", item))
         else:
             work.extend(("part", p[::-1]) for p in parts)
             plans.append(("parts", (item, len(parts))))
     _ensure_shared_caches(config)
     ctx = mp.get_context("spawn")  # fork after BLAS/torch threads have started can hang
-    with ctx.Pool(jobs, initializer=_init_pool_worker, initargs=(data, config)) as pool:
-        results = pool.imap(_run_task, work, chunksize=1)
+    # A process pool whose tasks fail when a worker dies (killed, out of memory): with
+    # multiprocessing.Pool the lost task was waited for forever.
+    executor = ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_init_pool_worker,
+                                   initargs=(data, config))
+    try:
+        futures = iter([executor.submit(_run_task, task) for task in work])
+
+        def result(fallback):
+            try:
+                return next(futures).result()
+            except BrokenProcessPool:
+                return fallback
+
         for kind, plan in plans:
             if kind == "done":
                 yield plan
             elif kind == "file":
-                yield next(results)
+                yield result(FileResult(plan.name, None, 0, 0.0, f"{plan.name}: {_DIED}"))
             else:
-                yield _join_parts(plan[0], (next(results) for _ in range(plan[1])), fmt, out)
+                yield _join_parts(plan[0], (result(([], _DIED)) for _ in range(plan[1])), fmt, out)
+    finally:
+        _stop(executor)
+
+
+_DIED = "a worker process died while annotating it (killed, or out of memory?)"
+
+
+def _stop(executor: ProcessPoolExecutor) -> None:
+    """Shut the pool down; on an interrupt (work still pending) terminate the workers, which
+    then remove the output they were writing (see :func:`_init_pool_worker`)."""
+    procs = list((getattr(executor, "_processes", None) or {}).values())
+    executor.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        if proc.is_alive():
+            proc.terminate()
+    for proc in procs:
+        proc.join(10)
 
 
 def _size(path: Path) -> int:

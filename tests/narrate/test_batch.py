@@ -201,3 +201,26 @@ def test_empty_standard_input_is_a_warning_and_a_bad_one_keeps_its_place(stories
     results = list(annotate_batch(collect_inputs([str(stories / "storm.txt"), "-"]), plain_labels, fmt="paper"))
     assert [r.name for r in results] == [str(stories / "storm.txt"), "<stdin>"]
     assert results[0].error is None and "binary file" in results[1].error
+
+
+def test_a_worker_that_dies_fails_its_files_instead_of_hanging_the_batch(tmp_path, plain_labels):
+    import multiprocessing
+    import os
+    import signal
+    import threading
+    import time
+
+    for k in range(6):
+        (tmp_path / f"s{k}.txt").write_text(CINDERELLA)
+    results = []
+    run = threading.Thread(target=lambda: results.extend(annotate_batch(
+        collect_inputs([str(tmp_path)]), plain_labels, fmt="paper", out_dir=tmp_path / "out", jobs=2)))
+    run.start()
+    deadline = time.monotonic() + 60
+    while not multiprocessing.active_children() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    os.kill(multiprocessing.active_children()[0].pid, signal.SIGKILL)  # as the OOM killer would
+    run.join(120)
+    assert not run.is_alive(), "the batch hung after a worker died"
+    assert len(results) == 6 and any(r.error for r in results)
+    assert all(r.error is None or "a worker process died" in r.error for r in results)
