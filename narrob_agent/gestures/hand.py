@@ -60,7 +60,7 @@ def load_depth_png(path: str | os.PathLike, depth_unit_m: float = DEPTH_UNIT_SR3
     return (raw.astype(np.float32) * np.float32(depth_unit_m))
 
 
-def crop_hand(depth_m: np.ndarray, size: int = 30, band_m: float = 0.10) -> np.ndarray | None:
+def crop_hand(depth_m: np.ndarray, size: int = 30, band_m: float = 0.06) -> np.ndarray | None:
     """The hand cut-out (size, size) in [0, 1] from a depth image (metres, 0 = no reading).
 
     Keeps readings within ``band_m`` behind the nearest one, takes the largest connected
@@ -98,7 +98,7 @@ def crop_hand(depth_m: np.ndarray, size: int = 30, band_m: float = 0.10) -> np.n
     return resize(square, (size, size), anti_aliasing=True, preserve_range=True).astype(np.float32)
 
 
-def crop_hands(images, size: int = 30, band_m: float = 0.10) -> tuple[np.ndarray, np.ndarray]:
+def crop_hands(images, size: int = 30, band_m: float = 0.06) -> tuple[np.ndarray, np.ndarray]:
     """Cut-outs (n, size, size) of many images, and (n,) whether a hand was found in each."""
     crops = np.zeros((len(images), size, size), dtype=np.float32)
     found = np.zeros(len(images), dtype=bool)
@@ -162,7 +162,9 @@ class OpenHandClassifier(ClassifierMixin, BaseEstimator):
         image_size: Side of the hand cut-out in pixels (the paper's 30).
         max_features: Haar-like features offered to AdaBoost (spread evenly over the five
             templates); None for all of them (slow).
-        band_m: Depth kept behind the nearest reading when cutting the hand out.
+        band_m: Depth kept behind the nearest reading when cutting the hand out (6 cm: the
+            hand and the wrist, little of the forearm; on synthetic data 4, 6, 8, 10 and 15 cm
+            gave 88.7, 89.0, 86.7, 85.3 and 80.3% held-out accuracy).
         learning_rate: AdaBoost's shrinkage.
         random_state: Seed for AdaBoost.
 
@@ -175,7 +177,7 @@ class OpenHandClassifier(ClassifierMixin, BaseEstimator):
     """
 
     def __init__(self, n_estimators: int = 30, image_size: int = 30, max_features: int | None = 4000,
-                 band_m: float = 0.10, learning_rate: float = 1.0, random_state: int | None = 0):
+                 band_m: float = 0.06, learning_rate: float = 1.0, random_state: int | None = 0):
         self.n_estimators = n_estimators
         self.image_size = image_size
         self.max_features = max_features

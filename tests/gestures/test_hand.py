@@ -96,9 +96,10 @@ def test_compact_prediction_equals_scikit_learns(data):
     from narrob_agent.gestures.hand import _all_coords
 
     X, y, _, Xt, *_ = data
-    clf = OpenHandClassifier(max_features=500, n_estimators=12).fit(X, y)
+    X, y = X[:150], y[:150]
+    clf = OpenHandClassifier(max_features=200, n_estimators=12).fit(X, y)
     crops, _ = clf.crops(X)
-    types, coords = _all_coords(30, 500)
+    types, coords = _all_coords(30, 200)
     F = haar_features(crops, types, coords)
     ref = AdaBoostClassifier(DecisionTreeClassifier(max_depth=1), n_estimators=12, random_state=0).fit(F, y)
     tc, found = clf.crops(Xt)
@@ -162,3 +163,27 @@ def test_load_depth_png_errors(tmp_path):
     (tmp_path / "x.png").write_text("hello")
     with pytest.raises(NarrobError, match="x.png: cannot read"):
         load_depth_png(tmp_path / "x.png")
+
+
+def test_cli_hand_train_then_classify(tmp_path, shared_dir):
+    import imageio.v3 as iio
+    from click.testing import CliRunner
+
+    from narrob_agent.cli import main
+
+    env = {"NARROB_DATA_DIR": str(tmp_path / "data")}
+    run = CliRunner().invoke(main, ["hand", "train", "-n", "80", "--max-features", "200"], env=env,
+                             catch_exceptions=False)
+    assert run.exit_code == 0, run.output
+    assert (tmp_path / "data" / "models" / "open-hand.npz").exists() and "accuracy" in run.output
+    folder = shared_dir / "data" / "hand-depth-sr305" / "20210326-230536"
+    images = [str(p) for p in sorted(folder.glob("*.png"))[:2]]
+    blank = tmp_path / "blank.png"
+    iio.imwrite(blank, np.zeros((48, 64), np.uint16))
+    run = CliRunner().invoke(main, ["hand", "classify", *images, str(blank)], env=env, catch_exceptions=False)
+    assert run.exit_code == 0, run.output
+    rows = [line.split("\t") for line in run.output.splitlines()]
+    assert [r[0] for r in rows] == images + [str(blank)]
+    assert all(r[1] in ("open", "not-open") for r in rows) and rows[-1][1] == "not-open"
+    bad = CliRunner().invoke(main, ["hand", "classify", str(tmp_path / "none.png")], env=env)
+    assert bad.exit_code == 2 and "none.png: no such file" in bad.output

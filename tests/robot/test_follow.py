@@ -113,3 +113,52 @@ def test_without_a_follow_gesture_the_robot_stays():
         trace = follow_session(robot, open_source("demo:wave"), CommandRecognizer())
         assert trace.events == [] and not any(trace.following)
         assert np.hypot(*robot.base_pose()[:2]) < 1e-3
+
+
+def _cli(*args, env=None):
+    from click.testing import CliRunner
+
+    from narrob_agent.cli import main
+
+    return CliRunner().invoke(main, list(args), catch_exceptions=False, env=env)
+
+
+def test_cli_follow_prints_follow_then_stop_and_ends_near_the_person():
+    out = _cli("follow", "--source", "demo:follow-stop?duration_s=16", "--assume-open")
+    assert out.exit_code == 0, out.output
+    lines = out.output.splitlines()
+    follow = [i for i, line in enumerate(lines) if "FOLLOW" in line and "-> following" in line]
+    stop = [i for i, line in enumerate(lines) if "STOP" in line and "-> stopped" in line]
+    assert follow and stop and follow[0] < stop[0]
+    end = next(line for line in lines if line.startswith("end:"))
+    assert "standing" in end
+    assert 0.7 < float(end.split(" m from the person")[0].split(",")[-1]) < 0.9
+
+
+def test_cli_follow_needs_a_decision_about_the_hand(tmp_path):
+    out = _cli("follow", "--source", "demo:follow")
+    assert out.exit_code == 2 and "--assume-open" in out.output and "--hand-image" in out.output
+    out = _cli("follow", "--source", "demo:follow", "--hand-image", str(tmp_path / "h.png"),
+               env={"NARROB_DATA_DIR": str(tmp_path / "data")})
+    assert out.exit_code == 2 and "narrob hand train" in out.output
+
+
+def test_cli_follow_with_a_hand_image_that_is_not_a_hand_keeps_following(tmp_path):
+    """The paper's false Stop: the arm is held out but the classifier sees no open hand."""
+    import imageio.v3 as iio
+
+    from narrob_agent.gestures.hand import OpenHandClassifier
+    from narrob_agent.gestures.handsynth import HandCamera, make_dataset
+
+    cam = HandCamera(width=160, height=120, focal_px=119.0, cx_px=80.0, cy_px=60.0)
+    X, y, _ = make_dataset(120, seed=2, camera=cam)
+    model = tmp_path / "hand.npz"
+    OpenHandClassifier(max_features=300).fit(X, y).save(model)
+    blank = tmp_path / "blank.png"
+    iio.imwrite(blank, np.zeros((120, 160), np.uint16))          # no reading at all: no hand
+    out = _cli("follow", "--source", "demo:follow-stop?duration_s=16", "--hand-image", str(blank),
+               "--hand-model", str(model))
+    assert out.exit_code == 0, out.output
+    assert "not an open hand" in out.output and "-> stopped" not in out.output
+    end = next(line for line in out.output.splitlines() if line.startswith("end:"))
+    assert end.endswith("following")
