@@ -99,8 +99,9 @@ def main() -> None:
                  f"{int((labels == 0).sum())}), F1 {f1 * 100:.1f}%; {t_pred * 1e3:.1f} ms a 640 x 480 frame "
                  f"(cut-out + 30 features + vote). Wrong: {', '.join(wrong) or 'none'}.", "",
                  "Nineteen frames of one person are a check, not a measurement: one frame more or less right "
-                 "moves accuracy by 5 points. The real negatives are claw-like hands with the fingers apart, "
-                 "the hardest kind for the synthetic model too."]
+                 "moves accuracy by 5 points. The real negatives are claw-like hands with the fingers apart; "
+                 "the real frames differ from the drawn ones in camera (full-size SR305), hand shape and noise, "
+                 "which is the gap between the two accuracies."]
         print(f"real: accuracy {acc:.3f} sens {sens:.3f} spec {spec:.3f}; wrong {wrong}")
     print(table(["fold", "acc", "sens", "spec", "F1"], rows))
     write_section("hand", "Open-hand classifier (Haar-like features + AdaBoost)", "\n".join(body))
