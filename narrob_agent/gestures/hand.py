@@ -290,12 +290,19 @@ class OpenHandClassifier(ClassifierMixin, BaseEstimator):
         """Read a model :meth:`save` wrote; anything else is a one-line error naming the file."""
         path = Path(path)
         try:
-            with np.load(path, allow_pickle=False) as z:
+            loaded = np.load(path, allow_pickle=False)
+            if not isinstance(loaded, np.lib.npyio.NpzFile):
+                raise ValueError("not an .npz archive")
+            with loaded as z:
                 data = {k: z[k] for k in z.files}
         except FileNotFoundError:
             raise NarrobError(f"hand model {path}: no such file") from None
-        except (OSError, ValueError, EOFError) as exc:
-            raise NarrobError(f"hand model {path}: not a saved hand model ({exc})") from None
+        except IsADirectoryError:
+            raise NarrobError(f"hand model {path}: is a folder, not a model file") from None
+        except (OSError, ValueError, EOFError, KeyError):
+            # (numpy's own message about pickles would invite loading the file unsafely)
+            raise NarrobError(f"hand model {path}: not a saved hand model (an .npz that `narrob hand train` "
+                              "writes)") from None
         need = ("format", "version", "image_size", "band_m", "stump_types", "stump_coords", "stump_threshold",
                 "stump_left", "stump_right", "stump_weight")
         missing = [k for k in need if k not in data]
