@@ -165,25 +165,48 @@ def test_load_depth_png_errors(tmp_path):
         load_depth_png(tmp_path / "x.png")
 
 
-def test_cli_hand_train_then_classify(tmp_path, shared_dir):
-    import imageio.v3 as iio
+def _cli(*args, env=None):
     from click.testing import CliRunner
 
     from narrob_agent.cli import main
 
-    env = {"NARROB_DATA_DIR": str(tmp_path / "data")}
-    run = CliRunner().invoke(main, ["hand", "train", "-n", "80", "--max-features", "200"], env=env,
-                             catch_exceptions=False)
+    return CliRunner().invoke(main, list(args), env=env, catch_exceptions=False)
+
+
+@pytest.fixture(scope="module")
+def trained_cli_model(tmp_path_factory):
+    data = tmp_path_factory.mktemp("data")
+    run = _cli("hand", "train", "-n", "80", "--max-features", "200", env={"NARROB_DATA_DIR": str(data)})
     assert run.exit_code == 0, run.output
-    assert (tmp_path / "data" / "models" / "open-hand.npz").exists() and "accuracy" in run.output
-    folder = shared_dir / "data" / "hand-depth-sr305" / "20210326-230536"
-    images = [str(p) for p in sorted(folder.glob("*.png"))[:2]]
+    assert "accuracy" in run.output
+    return data
+
+
+def test_cli_hand_train_saves_where_classify_looks(trained_cli_model, tmp_path):
+    import imageio.v3 as iio
+
+    assert (trained_cli_model / "models" / "open-hand.npz").exists()
+    hand = tmp_path / "hand.png"                      # a synthetic open hand as a 16-bit PNG
+    iio.imwrite(hand, np.round(render_hand("open", np.random.default_rng(1)) / 0.000125).astype(np.uint16))
     blank = tmp_path / "blank.png"
     iio.imwrite(blank, np.zeros((48, 64), np.uint16))
-    run = CliRunner().invoke(main, ["hand", "classify", *images, str(blank)], env=env, catch_exceptions=False)
+    run = _cli("hand", "classify", str(hand), str(blank), env={"NARROB_DATA_DIR": str(trained_cli_model)})
     assert run.exit_code == 0, run.output
     rows = [line.split("\t") for line in run.output.splitlines()]
-    assert [r[0] for r in rows] == images + [str(blank)]
-    assert all(r[1] in ("open", "not-open") for r in rows) and rows[-1][1] == "not-open"
-    bad = CliRunner().invoke(main, ["hand", "classify", str(tmp_path / "none.png")], env=env)
+    assert [r[0] for r in rows] == [str(hand), str(blank)]
+    assert rows[0][1] in ("open", "not-open") and rows[1][1] == "not-open"
+    bad = _cli("hand", "classify", str(tmp_path / "none.png"), env={"NARROB_DATA_DIR": str(trained_cli_model)})
     assert bad.exit_code == 2 and "none.png: no such file" in bad.output
+    none = _cli("hand", "classify", str(hand), env={"NARROB_DATA_DIR": str(tmp_path / "empty")})
+    assert none.exit_code == 2 and "narrob hand train" in none.output
+
+
+def test_cli_hand_classify_real_frames(trained_cli_model, shared_dir):
+    folder = shared_dir / "data" / "hand-depth-sr305" / "20210326-230536"
+    if not folder.is_dir():
+        pytest.skip(f"{folder} is not there")
+    images = [str(p) for p in sorted(folder.glob("*.png"))[:2]]
+    run = _cli("hand", "classify", *images, env={"NARROB_DATA_DIR": str(trained_cli_model)})
+    assert run.exit_code == 0, run.output
+    rows = [line.split("\t") for line in run.output.splitlines()]
+    assert [r[0] for r in rows] == images and all(-1 <= float(r[2]) <= 1 for r in rows)

@@ -162,3 +162,10 @@ def test_cli_follow_with_a_hand_image_that_is_not_a_hand_keeps_following(tmp_pat
     assert "not an open hand" in out.output and "-> stopped" not in out.output
     end = next(line for line in out.output.splitlines() if line.startswith("end:"))
     assert end.endswith("following")
+
+
+def test_cli_lists_follow_and_hand():
+    out = _cli("--help")
+    assert out.exit_code == 0 and "follow" in out.output and "hand" in out.output
+    assert "--assume-open" in _cli("follow", "--help").output
+    assert "train" in _cli("hand", "--help").output
