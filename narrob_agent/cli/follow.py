@@ -98,9 +98,9 @@ def follow(source_spec, video, assume_open, hand_image, hand_model, depth_unit_m
             state["following"] = False
         click.echo(event.describe() + note)
 
-    from narrob_agent.cli.gestures import _VideoHook, _sim
+    from narrob_agent.cli._common import VideoHook, sim
 
-    with _VideoHook(video) as hook, _sim() as robot:
+    with VideoHook(video) as hook, sim() as robot:
         trace = follow_session(robot, source, recognizer, controller, settle_s=settle_s, on_event=on_event,
                                on_step=hook if video else None)
         hook.write()

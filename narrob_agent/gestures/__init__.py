@@ -10,6 +10,7 @@ playback), the records they write and read, and DTW distances between gestures.
 >>> commands = GesturePipeline().run(list(open_source("demo:wave")))   # doctest: +SKIP
 """
 
+from narrob_agent.gestures.commands import CommandConfig, CommandEvent, CommandRecognizer
 from narrob_agent.gestures.dtw import closest_gesture, dtw_distance, rank_gestures
 from narrob_agent.gestures.filters import Limiter, LineOfBestFit
 from narrob_agent.gestures.mapping import SkeletonMapper, mirror_angles
@@ -26,4 +27,6 @@ __all__ = [
     "GesturePipeline", "mirror_angles", "Recording", "Mode0Frame", "Mode1Frame", "load_recording",
     "save_recording", "recording_from_json", "recording_to_json", "mimic", "pose", "playback",
     "pose_distance", "TPOSE", "dtw_distance", "closest_gesture", "rank_gestures",
+    "CommandConfig", "CommandEvent", "CommandRecognizer",
 ]
+# The open-hand classifier (narrob_agent.gestures.hand) needs scikit-learn: import it from there.
