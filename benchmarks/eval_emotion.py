@@ -2,7 +2,13 @@
 baseline on hand-labelled sentences (accuracy, macro-F1 and per-class F1), with a paired
 bootstrap of the differences and a few ablations. Writes its tables into docs/annotation.md.
 
-Run: .venv/bin/python benchmarks/eval_emotion.py [--data FILE.tsv] [--no-write]
+Run: .venv/bin/python benchmarks/eval_emotion.py [--data FILE.tsv] [--tales] [--no-write]
+
+A second, independent check set: benchmarks/emotion/tales_labels.tsv labels sentences of the
+public-domain tales in ../shared/data/stories by reference only (file, character start, end,
+label); the sentences are read from there at run time and the set is skipped with a message when
+the tales are absent. With the default data its rows are added to the main table ("tales"
+split); ``--tales`` evaluates on that set alone.
 
 The default data is benchmarks/emotion/labelled.tsv (story, label, sentence; dev = stories
 01-05, used for tuning; test = the rest, held out). ``--data`` takes any other labelled set as
@@ -26,6 +32,8 @@ from narrob_agent.fileio import atomic_write_text  # noqa: E402
 from narrob_agent.narrate.doc import EKMAN, NEUTRAL, Sentence  # noqa: E402
 
 DATA = REPO / "benchmarks" / "emotion" / "labelled.tsv"
+TALES = REPO / "benchmarks" / "emotion" / "tales_labels.tsv"
+TALES_DIR = REPO.parent / "shared" / "data" / "stories"
 DOC = REPO / "docs" / "annotation.md"
 CLASSES = (*EKMAN, NEUTRAL)
 _ALIASES = {"happiness": "joy", "happy": "joy", "sad": "sadness", "angry": "anger", "fearful": "fear",
@@ -52,6 +60,31 @@ def load(path: Path) -> tuple[list[str], list[str], np.ndarray]:
         labels.append(label)
         dev.append(own and story <= "05")
     return texts, labels, np.array(dev)
+
+
+def load_tales(path: Path = TALES, root: Path = TALES_DIR) -> tuple[list[str], list[str]] | None:
+    """The tales check set: sentences read from ``root`` by (file, start, end), with labels;
+    None (and a message) when the tales are not there."""
+    if not root.is_dir():
+        print(f"tales check set skipped: {root} is absent")
+        return None
+    texts, labels, cache = [], [], {}
+    for number, line in enumerate(path.read_text("utf-8").splitlines(), 1):
+        if not line.strip() or line.startswith("#"):
+            continue
+        name, start, end, label = line.split("\t")
+        if name not in cache:
+            file = root / name
+            if not file.is_file():
+                print(f"tales check set skipped: {file} is absent")
+                return None
+            cache[name] = file.read_text("utf-8")
+        label = _ALIASES.get(label.strip().lower(), label.strip().lower())
+        if label not in CLASSES:
+            raise SystemExit(f"{path}:{number}: unknown label {label!r}")
+        texts.append(" ".join(cache[name][int(start):int(end)].split()))
+        labels.append(label)
+    return texts, labels
 
 
 def metrics(pred: np.ndarray, gold: np.ndarray) -> tuple[float, float, dict[str, float]]:
@@ -94,9 +127,18 @@ def parse(texts: list[str]) -> list[Sentence]:
 def main() -> None:
     args = sys.argv[1:]
     path = Path(args[args.index("--data") + 1]) if "--data" in args else DATA
-    texts, labels, dev = load(path)
+    tales = load_tales() if path.resolve() == DATA.resolve() or "--tales" in args else None
+    if "--tales" in args:
+        if tales is None:
+            return
+        path = TALES
+        texts, labels, dev = *tales, np.zeros(len(tales[0]), bool)
+        tales = None
+    else:
+        texts, labels, dev = load(path)
     gold = np.array(labels)
     sentences = parse(texts)
+    tales_sentences = parse(tales[0]) if tales else []
 
     from narrob_agent.narrate.emotion import EmotionConfig, EmotionDetector, LexiconBaseline
 
@@ -127,6 +169,16 @@ def main() -> None:
         for name in main_names:
             acc, macro, f1 = metrics(preds[name][mask], gold[mask])
             rows.append([split, name, f"{acc:.3f}", f"{macro:.3f}", *(f"{f1[c]:.2f}" for c in CLASSES)])
+    if tales:
+        tales_gold = np.array(tales[1])
+        for name in main_names:
+            pred = np.array([m.emotion for m in systems[name].moods(tales_sentences)])
+            acc, macro, f1 = metrics(pred, tales_gold)
+            rows.append(["tales (check)", name, f"{acc:.3f}", f"{macro:.3f}", *(f"{f1[c]:.2f}" for c in CLASSES)])
+        lines.append(f"Tales check set: `{TALES.relative_to(REPO)}`, {len(tales_gold)} sentences of "
+                     f"{len({ln.split(chr(9))[0] for ln in TALES.read_text('utf-8').splitlines() if ln and ln[0] != '#'})} "
+                     f"public-domain tales read from ../shared ("
+                     f"{', '.join(f'{c} {int((tales_gold == c).sum())}' for c in CLASSES)}).")
     lines.append(table(["split", "system", "accuracy", "macro-F1", *(f"F1 {c}" for c in CLASSES)], rows))
     test_mask = splits[0][1]
     boot = bootstrap(preds[main_names[0]][test_mask], preds[main_names[1]][test_mask], gold[test_mask])
