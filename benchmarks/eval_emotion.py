@@ -151,6 +151,8 @@ def main() -> None:
         "LSA, no intensifiers": dataclasses.replace(cfg, intensifier_weight=1.0),
         "LSA, beacons unweighted": dataclasses.replace(cfg, beacon_specificity=0.0),
         "LSA, nearest 5 beacons per set": dataclasses.replace(cfg, top_k=5),
+        "LSA, no single-word peak (word_peak 0)": dataclasses.replace(cfg, word_peak=0.0),
+        "LSA, no damping without an NRC word": dataclasses.replace(cfg, unlexical_factor=1.0),
     }
     for name, c in ablations.items():
         systems[name] = EmotionDetector(c, detector.space)
@@ -162,7 +164,8 @@ def main() -> None:
     lines = [f"Data: `{path.relative_to(REPO) if path.is_relative_to(REPO) else path}`, {len(gold)} sentences "
              f"({', '.join(f'{c} {int((gold == c).sum())}' for c in CLASSES)}). "
              f"Space: {detector.space.term_vectors.shape[0]:,} terms x {detector.space.term_vectors.shape[1]} "
-             f"dimensions; th_e = {cfg.th_e}, top_k = {cfg.top_k}."]
+             f"dimensions; th_e = {cfg.th_e}, top_k = {cfg.top_k}, word_peak = {cfg.word_peak}, "
+             f"unlexical_factor = {cfg.unlexical_factor}."]
     rows = []
     main_names = ["LSA detector (default)", "NRC lexicon-count baseline"]
     for split, mask in splits:

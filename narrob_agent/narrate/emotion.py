@@ -14,7 +14,10 @@ The method:
    beacon set is the mean cosine to the set's ``top_k`` nearest beacons, standardised against
    the same measure on background sentences (a fixed sample of WordNet's usage examples, folded
    in the same way), so that generic text scores about 0 and the six emotions are on one scale.
-4. The highest emotion wins; below ``th_e`` the sentence is neutral; the weight is the winning
+4. Each content word is also scored alone, and a share (``word_peak``) of the score is the best
+   single word's, so one clear word is not drowned by the plot words around it; a sentence with
+   no NRC word has its scores damped (``unlexical_factor``).
+5. The highest emotion wins; below ``th_e`` the sentence is neutral; the weight is the winning
    score.
 
 Word weights carry what bag-of-words loses: a negated emotional word ("not afraid") is damped,
@@ -79,7 +82,8 @@ class EmotionConfig:
 
     Attributes:
         th_e: the paper's Th_e in [0, 1]: a sentence whose best emotion scores below it is
-            neutral. Tuned on the development split of benchmarks/emotion/labelled.tsv.
+            neutral. Tuned on the development split of benchmarks/emotion/labelled.tsv together
+            with the tales check set (benchmarks/emotion/tales_labels.tsv), never the held-out split.
         top_k: how many nearest beacons of a set make up the sentence's similarity to it.
         negation_weight: factor on a word under a negator ("not afraid"); 0 drops it.
         intensifier_weight: factor on a word under an intensifier ("very sad").
@@ -89,9 +93,15 @@ class EmotionConfig:
             vector, so emotional words are not drowned by the plot words around them.
         z_scale: a score is the similarity's z-score against background documents divided by
             this and clipped to [0, 1] (so 1.0 means 10 standard deviations above generic text).
+        word_peak: share of the score that comes from the sentence's most emotional single word
+            (each content word folded alone and scored the same way, the maximum per emotion);
+            the rest is the whole sentence's score. One clear word ("in a rage", "sobbed") is
+            otherwise drowned by the plot words around it. 0 is the paper's sentence-only score.
+        unlexical_factor: factor on all scores of a sentence with no (un-negated) NRC word, whose
+            mood rests on similarity alone ("She replied." is not angry).
     """
 
-    th_e: float = 0.10
+    th_e: float = 0.13
     top_k: int = 40
     negation_weight: float = 0.0
     intensifier_weight: float = 1.5
@@ -99,6 +109,8 @@ class EmotionConfig:
     beacon_specificity: float = 1.0
     lexicon_boost: float = 1.0
     z_scale: float = 10.0
+    word_peak: float = 0.3
+    unlexical_factor: float = 0.7
     lsa: LsaConfig = LsaConfig()
 
     def __post_init__(self) -> None:
@@ -282,15 +294,27 @@ def _lemma(tok) -> str:
     return tok.lemma.lower()
 
 
+def lexicon_form(text: str, lemma: str) -> str:
+    """The form of a word under which the NRC lexicon has it: the parser's lemma, else the word as
+    written ("overjoyed" is an NRC word, spaCy's lemma "overjoy" is not), else WordNet's base form
+    of either ("amazed" -> "amaze", "sobbed" -> "sob"); the lemma when none is an NRC word."""
+    lexicon = nrc_lexicon()
+    for form in (lemma, text):
+        if form in lexicon:
+            return form
+    for form in (text, lemma):
+        base = _morphy(form)
+        if base in lexicon:
+            return base
+    return lemma
+
+
 def word_weights(sentence: Sentence, window: int, negation: float, intensifier: float) -> list[tuple[str, float]]:
     """(lemma, weight) of each content word: 1, times ``negation`` when a negator precedes it
     (or governs it) within ``window`` tokens, times ``intensifier`` after an intensifier."""
     toks = sentence.tokens
-    lexicon = nrc_lexicon()
-    # The parser's lemma, unless only the word as written is an NRC word ("overjoyed" is one,
-    # spaCy's lemma "overjoy" is not): the lexicon words must be found as the lexicon has them.
-    lemmas = [t.text.lower() if (lem := _lemma(t)) not in lexicon and t.text.lower() in lexicon else lem
-              for t in toks]
+    # The lexicon words must be found as the lexicon has them (see lexicon_form).
+    lemmas = [lexicon_form(t.text.lower(), _lemma(t)) for t in toks]
     negated_heads = {t.head for t, l in zip(toks, lemmas) if l in _NEGATORS and t.head >= 0}
     out = []
     for k, tok in enumerate(toks):
@@ -396,11 +420,31 @@ class EmotionDetector:
             return np.zeros((0, len(EKMAN)), dtype=np.float32)
         if len(sentences) > _CHUNK:  # bounds the (sentences x beacons) similarity matrix
             return np.vstack([self.scores(sentences[i:i + _CHUNK]) for i in range(0, len(sentences), _CHUNK)])
-        vec = self.vectors(sentences)
+        cfg = self.config
+        weighted = [word_weights(s, cfg.window, cfg.negation_weight, cfg.intensifier_weight) for s in sentences]
+        raw = np.clip(self._raw(weighted), 0.0, 1.0)
+        if cfg.word_peak > 0.0:
+            words = [[item] for doc in weighted for item in doc if item[1] > 0.0]
+            owner = np.array([r for r, doc in enumerate(weighted) for item in doc if item[1] > 0.0], dtype=int)
+            peak = np.zeros_like(raw)
+            if words:
+                per_word = self._raw(words)
+                peak[:] = -np.inf
+                np.maximum.at(peak, owner, per_word)
+                peak[~np.isfinite(peak)] = 0.0
+            raw = (1.0 - cfg.word_peak) * raw + cfg.word_peak * peak
+        lexicon = nrc_lexicon()
+        unlexical = np.array([not any(w > 0.0 and lem in lexicon for lem, w in doc) for doc in weighted])
+        raw[unlexical] *= cfg.unlexical_factor
+        return np.clip(raw, 0.0, 1.0)
+
+    def _raw(self, weighted: Sequence[Sequence[tuple[str, float]]]) -> np.ndarray:
+        """(n, 6) unclipped scores: the z-score against background text over ``z_scale``."""
+        vec = self._fold(weighted)
         z = (self._set_similarity(vec) - self.background_level) / self.background_spread
         raw = z / self.config.z_scale
         raw[~vec.any(axis=1)] = 0.0
-        return np.clip(raw, 0.0, 1.0)
+        return raw
 
     def moods(self, sentences: Sequence[Sentence]) -> list[Mood]:
         """The mood of each sentence."""
