@@ -4,11 +4,8 @@ the ffmpeg that imageio-ffmpeg ships. Optional: without espeak-ng a video has no
 
 from __future__ import annotations
 
-import contextlib
-import os
 import shutil
 import subprocess
-import tempfile
 import wave
 from collections.abc import Sequence
 from pathlib import Path
@@ -78,16 +75,11 @@ def mux(video: Path, audio: Path, out: Path) -> None:
     """``out`` = ``video``'s picture + ``audio`` as AAC, written atomically."""
     import imageio_ffmpeg
 
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=out.suffix, dir=out.parent)
-    os.close(fd)
-    cmd = [imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-loglevel", "error", "-i", str(video), "-i", str(audio),
-           "-c:v", "copy", "-c:a", "aac", "-b:a", "96k", "-shortest", tmp]
-    try:
+    from narrob_agent.fileio import atomic_path
+
+    with atomic_path(out) as tmp:
+        cmd = [imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-loglevel", "error", "-i", str(video), "-i", str(audio),
+               "-c:v", "copy", "-c:a", "aac", "-b:a", "96k", "-shortest", str(tmp)]
         proc = subprocess.run(cmd, capture_output=True, timeout=600)
         if proc.returncode != 0:
             raise NarrobError(f"{out}: could not add the voice ({proc.stderr.decode(errors='replace').strip()})")
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, out)
-    finally:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)

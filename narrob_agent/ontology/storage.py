@@ -15,13 +15,12 @@ import errno
 import fcntl
 import os
 import shutil
-import tempfile
 import time
 from collections.abc import Iterator
 from pathlib import Path
 
 from narrob_agent.errors import NarrobError
-from narrob_agent.fileio import atomic_write_bytes
+from narrob_agent.fileio import atomic_path, atomic_write_bytes
 from narrob_agent.paths import builtin_kb_dir, data_dir
 
 OWL_NAME = "narrob.owl"
@@ -118,18 +117,12 @@ def write_cache(world, folder: Path, key: str) -> None:
     try:
         target.parent.mkdir(exist_ok=True)
         world.graph.commit()
-        fd, tmp = tempfile.mkstemp(prefix=".quadstore.", suffix=".tmp", dir=target.parent)
-        os.close(fd)
-        try:
+        with atomic_path(target) as tmp:
             dst = sqlite3.connect(tmp)
             try:
                 world.graph.db.backup(dst)
             finally:
                 dst.close()
-            os.replace(tmp, target)
-        finally:
-            with contextlib.suppress(FileNotFoundError):
-                os.unlink(tmp)
         for old in target.parent.glob("quadstore-*.sqlite3"):
             if old != target:
                 old.unlink(missing_ok=True)

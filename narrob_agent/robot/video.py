@@ -12,13 +12,13 @@ from __future__ import annotations
 
 import contextlib
 import os
-import tempfile
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 
 import numpy as np
 
 from narrob_agent.errors import NarrobError
+from narrob_agent.fileio import temp_path_beside
 from narrob_agent.robot.base import Robot
 
 SUFFIXES: tuple[str, ...] = (".mp4", ".gif")
@@ -48,9 +48,7 @@ class VideoWriter:
         self.fps = fps
         self.count, self._shape = 0, None
         try:
-            target.parent.mkdir(parents=True, exist_ok=True)
-            fd, self._tmp = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=suffix, dir=target.parent)
-            os.close(fd)
+            self._tmp = temp_path_beside(target)
         except OSError as exc:
             raise NarrobError(f"{target}: cannot write the video ({exc.strerror or exc})") from None
         try:
@@ -87,7 +85,6 @@ class VideoWriter:
             self._writer.close()
             if self.count == 0:
                 raise NarrobError(f"{self.path}: no frames to write")
-            os.chmod(self._tmp, 0o666 & ~_umask())  # mkstemp makes it private; a video is for sharing
             os.replace(self._tmp, self.path)
         except OSError as exc:
             self._remove()
@@ -155,17 +152,6 @@ def record(robot: Robot, seconds: float, fps: float = 30.0,
             on_frame(robot, index / fps)
         yield robot.render(camera=camera, **size)
         robot.step(1.0 / fps)
-
-
-def _umask() -> int:
-    """The process's umask, read without changing it (os.umask would, for all threads)."""
-    try:
-        for line in Path("/proc/self/status").read_text().splitlines():
-            if line.startswith("Umask:"):
-                return int(line.split()[1], 8)
-    except (OSError, ValueError):
-        pass
-    return 0o022
 
 
 def _check_frame(target: Path, index: int, frame, shape):
