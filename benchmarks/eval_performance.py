@@ -3,7 +3,7 @@ speaks, silent gesture holds, and the voice's pitch by mood. Writes its tables i
 docs/narration.md (between markers) unless ``--no-write``.
 
 Run: .venv/bin/python benchmarks/eval_performance.py [--part gestures|motion|voice|all]
-     [--heldout] [--no-write]
+     [--heldout] [--heldout2] [--no-write]
 
 * gestures: precision and recall of the performed gestures (``narrate.gestures.choose`` over
   the annotator's tags) against benchmarks/gesture_labels/labels.jsonl (file + character
@@ -11,7 +11,8 @@ Run: .venv/bin/python benchmarks/eval_performance.py [--part gestures|motion|voi
   is right when a label of the same gesture in that file overlaps its trigger word; a labelled
   sentence is recalled when at least one of its gestures is performed there. Every sentence
   of a labelled file that is not a labelled candidate counts as "no gesture". The held-out
-  split is scored only with ``--heldout`` (run it once).
+  split is scored only with ``--heldout`` (run it once); ``--heldout2`` scores
+  labels_heldout2.jsonl (every sentence of five more tales, labelled blind; run it once).
 * motion: each story told on the simulated Pepper and rendered small; the share of frames
   whose picture does not change, the longest still stretch while speaking, and the seconds
   a gesture is held with no speech, for the three built-in stories and three shared tales.
@@ -38,6 +39,8 @@ from _report import REPO, machine, table, write_section
 
 STORIES_DIR = REPO.parent / "shared" / "data" / "stories"
 LABELS = REPO / "benchmarks" / "gesture_labels" / "labels.jsonl"
+#: A second held-out set: every sentence of five other tales, labelled blind (its README).
+LABELS_HELDOUT2 = REPO / "benchmarks" / "gesture_labels" / "labels_heldout2.jsonl"
 DOC = REPO / "docs" / "narration.md"
 TALES = ("andersen_the_real_princess.txt", "grimm_the_frog_prince.txt", "andersen_the_little_match_girl.txt")
 
@@ -58,7 +61,8 @@ def _annotator(kb):
 def gesture_scores(annotator, split: str, choose_config=None, show: bool = False) -> dict:
     from narrob_agent.narrate.gestures import choose
 
-    rows = [json.loads(line) for line in LABELS.read_text().splitlines() if line.strip()]
+    path = LABELS_HELDOUT2 if split == "heldout2" else LABELS
+    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
     rows = [r for r in rows if r["split"] == split]
     files = sorted({r["file"] for r in rows})
     tp = fp = 0
@@ -323,6 +327,8 @@ def main() -> None:
     parser.add_argument("--part", default="all", choices=("gestures", "motion", "voice", "speed", "all"))
     parser.add_argument("--stories", type=int, default=None, help="motion: only the first N of the six stories")
     parser.add_argument("--heldout", action="store_true", help="also score the held-out labels (once)")
+    parser.add_argument("--heldout2", action="store_true",
+                        help="also score the second held-out set, labels_heldout2.jsonl (once)")
     parser.add_argument("--show", action="store_true", help="print every mistake on the dev split")
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args()
@@ -336,6 +342,8 @@ def main() -> None:
             results["gestures"] = [gesture_scores(annotator, "dev", show=args.show)]
             if args.heldout:
                 results["gestures"].append(gesture_scores(annotator, "heldout"))
+            if args.heldout2:
+                results["gestures"].append(gesture_scores(annotator, "heldout2"))
             for r in results["gestures"]:
                 print(f"gestures {r['split']}: {r['files']} tales, {r['positives']} labelled sentences, "
                       f"{r['performed']} performed, precision {r['precision']:.3f}, recall {r['recall']:.3f} "
