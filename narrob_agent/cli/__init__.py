@@ -82,9 +82,9 @@ class _SafeText:
 
 def _safe_streams() -> None:
     if sys.stdout is not None and not isinstance(sys.stdout, (_SafeText, _ClosedStdout)):
-        sys.stdout = _SafeText(sys.stdout)  # type: ignore[assignment]
+        sys.stdout = _SafeText(sys.stdout)
     if sys.stderr is not None and not isinstance(sys.stderr, _SafeText):
-        sys.stderr = _SafeText(sys.stderr)  # type: ignore[assignment]
+        sys.stderr = _SafeText(sys.stderr)
 
 
 def _fail(message: str, code: int = 2) -> NoReturn:

@@ -32,6 +32,11 @@ def check(folder: Path | None) -> None:
                + ", ".join(f"{s} ({n})" for s, n in sorted(by_state.items())))
 
 
+def _echo_flush(line: str) -> None:
+    click.echo(line)
+    sys.stdout.flush()
+
+
 def _prepare_kb(kind: str, kb: Path | None, scratch: Path) -> Path:
     """The KB folder a script runs on: --kb, else a scratch copy (builtin) or an empty KB."""
     from narrob_agent.ontology import KnowledgeBase
@@ -103,7 +108,7 @@ def say(text: str | None, session: str, kb: Path | None, source: str, no_robot: 
         from narrob_agent.service.client import say_remote
 
         say_remote(connect, session, [text] if text is not None else (line.rstrip("\n") for line in sys.stdin),
-                   lambda line: click.echo(line) or sys.stdout.flush())
+                   _echo_flush)
         return
     agent = build_agent(kb, source=source, robot=False if no_robot else robot_spec, realtime=realtime,
                         voice="auto" if realtime else None, robot_options={"max_speed": max_speed})

@@ -164,8 +164,8 @@ class Discourse:
                 return she
             if low in ("her", "hers") and she:
                 # "what did she wish for" vs "her father": before a noun "her" is possessive.
-                after = text[m.end():].split()[:1]
-                nounish = bool(after) and after[0].lower().strip("?.!,") not in ("do", "did", "say", "go", "and", "")
+                following = text[m.end():].split()[:1]
+                nounish = bool(following) and following[0].lower().strip("?.!,") not in ("do", "did", "say", "go", "and", "")
                 return f"{she}'s" if nounish else she
             if allow_it and low in ("it", "that one", "this one", "that story", "this story", "the same one"):
                 before = text[:m.start()].strip().lower()

@@ -142,7 +142,7 @@ class KBQueries:
     def __init__(self, kb, wordnet: Callable | object | None = None):
         self.kb = kb
         self._wordnet = wordnet
-        self._all_concepts = None  # the story domain, read once (the dialogue never changes it)
+        self._all_concepts: list | None = None  # the story domain, read once (the dialogue never changes it)
         self._by_key: dict[str, object] = {}
         self._heads: dict[str, list] = {}
         self._label_words: dict[str, list[str]] = {}

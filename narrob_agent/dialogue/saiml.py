@@ -334,12 +334,12 @@ class _Checker:
                 raise self.fail(node, f"<{tag}> index must be a positive integer, not {attrs['index']!r}")
         if tag in ("star", "thatstar", "sr"):
             kind = "thatstar" if tag == "thatstar" else "star"
-            index = int(attrs.get("index", "1"))
+            position = int(attrs.get("index", "1"))
             have = getattr(self, "_wildcards", {}).get(kind)
-            if have is not None and index > have:
+            if have is not None and position > have:
                 where = "<that>" if kind == "thatstar" else "pattern"
                 raise self.fail(node, f"<{tag}{' index=%s' % attrs['index'] if 'index' in attrs else ''}/> "
-                                      f"refers to wildcard {index}, but the {where} has "
+                                      f"refers to wildcard {position}, but the {where} has "
                                       f"{have or 'no'} wildcard{'s' if have != 1 else ''}")
         for key in ("name",) if tag in ("get", "set", "condition", "li") else ():
             if key in attrs and not _PRED_NAME.match(attrs[key]):

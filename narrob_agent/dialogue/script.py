@@ -27,6 +27,7 @@ import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from narrob_agent.dialogue.actions import parse_action
 from narrob_agent.errors import NarrobError
@@ -188,7 +189,7 @@ def check_turn(turn: Turn, replies, actions, state: str, predicates: dict) -> tu
     return ok, expected, actual
 
 
-def run_script(script: Script, make_agent: Callable[[], object], session: str | None = None) -> ScriptResult:
+def run_script(script: Script, make_agent: Callable[[], Any], session: str | None = None) -> ScriptResult:
     """Run a parsed script against agents from ``make_agent()`` (called again at ``@restart``).
 
     The agent needs ``handle(session, text)`` -> replies/actions/state and ``engine``.

@@ -125,6 +125,7 @@ class LineOfBestFit:
             if self.group_size > 1:
                 dev = np.repeat(np.linalg.norm(dev.reshape(-1, self.group_size), axis=1), self.group_size)
             jump = dev > self.spike_threshold
+            assert self._rejected is not None  # set with self._y
             spike = jump & (self._rejected < self.max_rejections)
             accepted_jump = jump & ~spike
             self.spikes_ += int(spike.sum())
@@ -142,8 +143,8 @@ class LineOfBestFit:
 
     def update(self, t_s: float, values: Sequence[float] | np.ndarray) -> np.ndarray:
         """Add one sample of every signal; return the smoothed values at ``t_s``."""
-        self.clean(t_s, values)
-        return _line_at(np.array(self._t), self._y, t_s)
+        y = self.clean(t_s, values)
+        return _line_at(np.array(self._t), self._y if self._y is not None else y[None], t_s)
 
     def clean_batch(self, times_s: np.ndarray, values: np.ndarray) -> np.ndarray:
         """Batch :meth:`clean` over a sequence (n,) x (n, m), from a reset state.
@@ -193,7 +194,7 @@ class LineOfBestFit:
         if self.group_size > 1:
             dev = np.sqrt(np.square(dev).reshape(len(dev), -1, self.group_size).sum(-1))
         # A margin keeps rounding differences between the two paths from mattering.
-        flags[2:] = (dev > self.spike_threshold * 0.999).any(-1)
+        flags[2:] = (dev > float(self.spike_threshold or 0.0) * 0.999).any(-1)
         return flags
 
     def smooth(self, times_s: np.ndarray, values: np.ndarray) -> np.ndarray:
@@ -225,7 +226,7 @@ class Limiter:
     joint where it was (at rest if it never had a value).
     """
 
-    def __init__(self, names: Sequence[str], initial: Sequence[float] | None = None,
+    def __init__(self, names: Sequence[str], initial: Sequence[float] | np.ndarray | None = None,
                  speed_factor: float = 1.0):
         self.names = tuple(names)
         unknown = [n for n in self.names if n not in JOINT_LIMITS]

@@ -121,7 +121,7 @@ class MappedFrames:
 
     @property
     def tracked(self) -> np.ndarray:
-        return self.valid.all(-1)
+        return np.asarray(self.valid.all(-1))
 
 
 def _identity_quaternions(n: int) -> np.ndarray:

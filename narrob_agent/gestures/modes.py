@@ -203,7 +203,8 @@ def mimic(source, robot: Robot, *, mirror: bool = False, record=None, pipeline: 
     start = start if start is not None else datetime.now()
     latencies, commands = [], []
     read = untracked = 0
-    t_first = t_prev = None
+    t_first: float | None = None
+    t_prev = 0.0
     try:
         for frame in frames:
             t_read = time.perf_counter()
@@ -369,7 +370,9 @@ def pose(source, robot: Robot, *, target: Mapping[str, float] | None = None, mir
                          {**pipe.config(), "pose": dict(zip(RECORD_JOINTS, shown.tolist())), "thresholds": limits},
                          checkpoint_s)
     start = start if start is not None else datetime.now()
-    dists, t_first, t_prev, first_pass = [], None, None, None
+    dists, first_pass = [], None
+    t_first: float | None = None
+    t_prev = 0.0
     try:
         for frame in frames:
             user, tracked = pipe.step(frame)

@@ -47,9 +47,9 @@ class Mode0Frame:
     """One mimic frame: the angles (radians, NAOqi group order) sent to the robot at ``abs_time``."""
 
     abs_time: datetime
-    left_arm: tuple[float, float, float, float, float]
-    right_arm: tuple[float, float, float, float, float]
-    head: tuple[float, float]
+    left_arm: tuple[float, ...]   # 5 angles
+    right_arm: tuple[float, ...]  # 5 angles
+    head: tuple[float, ...]       # 2 angles
 
     def as_row(self) -> np.ndarray:
         """The 12 angles in :data:`RECORD_JOINTS` order."""
@@ -268,7 +268,8 @@ def recording_from_json(text: str, name: str = "<recording>") -> Recording:
         raise NarrobError(f"{name}: JSON nested too deeply to be a recording") from None
     except ValueError as exc:  # NaN / Infinity constants, an integer of thousands of digits
         raise NarrobError(f"{name}: {str(exc).split(';')[0][:120]}") from None
-    mirror, source, config, mode = False, "", {}, None
+    mirror, source, mode = False, "", None
+    config: dict = {}
     if isinstance(data, dict):
         if data.get("format") != FORMAT:
             raise NarrobError(f"{name}: not a gesture recording (format is {data.get('format')!r}, "

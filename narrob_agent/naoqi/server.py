@@ -103,7 +103,7 @@ class SimServer:
                  kb_dir: str | Path | None = None, log: Callable[[str], None] | None = None,
                  animations: Callable[[str], Animation | None] | None = None):
         try:
-            import qi  # type: ignore[import-untyped]
+            import qi
         except ImportError:
             from narrob_agent.robot.naoqi import QI_MISSING
 

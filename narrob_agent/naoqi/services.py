@@ -17,7 +17,7 @@ import threading
 import time
 from collections.abc import Callable
 
-import qi  # type: ignore[import-untyped]
+import qi
 
 from narrob_agent.naoqi.speech import (
     Instruction,

@@ -149,7 +149,7 @@ def _init_worker(labels: list[dict], config, single_thread: bool = False) -> Non
         return
     if single_thread:
         # Each worker owns one core: BLAS threads inside several workers only fight each other.
-        from threadpoolctl import threadpool_limits  # type: ignore[import-untyped]
+        from threadpoolctl import threadpool_limits
 
         threadpool_limits(1)
     try:

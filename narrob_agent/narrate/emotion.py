@@ -215,7 +215,7 @@ def _background_docs(config: LsaConfig, stories: list[Path], n: int = 4000) -> t
     else:
         texts = [p for path in stories for p in re.split(r"\n\s*\n", path.read_text("utf-8"))]
     rng = np.random.default_rng(config.seed)
-    pick = rng.choice(len(texts), size=min(n, len(texts)), replace=False) if texts else []
+    pick: np.ndarray | list[int] = rng.choice(len(texts), size=min(n, len(texts)), replace=False) if texts else []
     docs = (" ".join(lemmatise(texts[i])) for i in sorted(pick))
     return tuple(d for d in docs if d)
 

@@ -41,7 +41,7 @@ def intensity(emotion: str, weight: float) -> float:
 
 
 def _mix(a, b, s: float) -> tuple[float, float, float]:
-    return tuple(min(max(x + (y - x) * s, 0.0), 1.0) for x, y in zip(a, b))  # type: ignore[return-value]
+    return tuple(min(max(x + (y - x) * s, 0.0), 1.0) for x, y in zip(a, b))
 
 
 def look(emotion: str, weight: float = 1.0) -> tuple[tuple[float, float, float], tuple[float, float, float], float]:

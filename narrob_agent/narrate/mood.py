@@ -139,7 +139,7 @@ def build_wordnet_table() -> dict[str, tuple[str, ...]]:
     frontier = [wn.synset(name) for name in _wn_roots()]
     seen = set(frontier)
     for _depth in range(6):
-        nxt = []
+        nxt: list = []
         for syn in frontier:
             for lemma in syn.lemmas():
                 candidates.add(lemma.name())
@@ -234,7 +234,7 @@ def wordnet_emotions(lemma: str) -> tuple[str, ...]:
         seen = {syn}
         frontier = [syn]
         for _depth in range(5):
-            nxt = []
+            nxt: list = []
             for s in frontier:
                 e = roots.get(s.name())
                 if e and e not in found:

@@ -207,7 +207,7 @@ def train_default_model(rows: Sequence[TrainingRow] | None = None, out: Path | N
               for name in ("goemotions-single", "goemotions-majority", "narrob-stories")}
     table, best = [], None
     for c in GRID_C:
-        preds = cross_validate(feats, labels, c, GRID_NEUTRAL, extra=extra)
+        preds = cross_validate(feats, list(labels), c, GRID_NEUTRAL, extra=extra)
         for b, pred in preds.items():
             per = [macro_f1(pred[m], labels[m]) for m in groups.values()]
             mean = float(np.mean(per))

@@ -177,7 +177,7 @@ class Annotator:
 
     def __init__(self, labels: Iterable | GestureLexicon = (), config: AnnotatorConfig | None = None) -> None:
         self.config = config or AnnotatorConfig()
-        self._labels = labels
+        self._labels: Iterable = () if isinstance(labels, GestureLexicon) else labels
         self.lexicon: GestureLexicon | None = labels if isinstance(labels, GestureLexicon) else None
         have: set[str] = set()
         self.components: list[tuple[str, Component]] = []

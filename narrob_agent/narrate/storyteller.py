@@ -648,7 +648,7 @@ class Storyteller:
                     self._to_rest(now)
                     raise _Stop()
                 if name == "speed":
-                    base_t, base_k, self._speed = t, k, float(value)  # type: ignore[arg-type]
+                    base_t, base_k, self._speed = t, k, float(value)
                 elif name == "pause":
                     self._stop_voice()
                     end_gestures(t, set())
@@ -661,7 +661,7 @@ class Storyteller:
                         if name2 == "stop":
                             raise _Stop()
                         if name2 == "speed":
-                            self._speed = float(value2)  # type: ignore[arg-type]
+                            self._speed = float(value2)
                         elif name2 in ("resume", "jump", "goto"):
                             resumed = (name2, value2)
                     self._set_state("telling")
@@ -674,7 +674,7 @@ class Storyteller:
                             with robot.lock:
                                 performance.begin(robot.robot)
                 if name in ("jump", "goto"):
-                    target = (max(current, 0) + int(value)) if name == "jump" else int(value)  # type: ignore[call-overload]
+                    target = (max(current, 0) + int(value)) if name == "jump" else int(value)
                     end_gestures(t, set())
                     if target >= len(starts):
                         base_t, base_k = end_s, k  # skipping past the last sentence ends the story

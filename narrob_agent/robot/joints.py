@@ -7,6 +7,7 @@ radians, velocities in rad/s. Everything that sends angles to a robot clamps wit
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from types import MappingProxyType
 
 import numpy as np
@@ -67,12 +68,12 @@ UPPER = np.array([JOINT_LIMITS[n][1] for n in JOINT_NAMES])
 MAX_SPEED = np.array([VELOCITY_LIMITS[n] for n in JOINT_NAMES])
 
 
-def resolve(names_or_group: str | list[str] | tuple[str, ...]) -> tuple[str, ...]:
+def resolve(names_or_group: str | Sequence[str]) -> tuple[str, ...]:
     """A group name, a joint name or a list of joint names, as a tuple of joint names."""
     if isinstance(names_or_group, str):
         if names_or_group in GROUPS:
             return GROUPS[names_or_group]
-        names = (names_or_group,)
+        names: tuple[str, ...] = (names_or_group,)
     else:
         names = tuple(names_or_group)
     for name in names:

@@ -73,7 +73,7 @@ class ConnectionLost(NarrobError):
 def import_qi():
     """The ``qi`` module, or a one-line NarrobError saying how to install it."""
     try:
-        import qi  # type: ignore[import-untyped]
+        import qi
     except ImportError:
         raise NarrobError(QI_MISSING) from None
     return qi

@@ -42,7 +42,7 @@ def running(agent, config: ServiceConfig | None = None, timeout: float = 30.0) -
     config = config or ServiceConfig(port=0)
     server = _server(agent, config)
     # Not the main thread: signals are the embedding program's.
-    server.install_signal_handlers = lambda: None  # type: ignore[method-assign]
+    server.install_signal_handlers = lambda: None
     failed: list[BaseException] = []
 
     def run():
@@ -85,7 +85,7 @@ def serve(agent, config: ServiceConfig, announce: Callable[[str], None] = print)
         if server.started:
             announce(f"NarRob is serving on {_bound_url(server, config)} (Ctrl-C stops it)")
 
-    server.startup = startup  # type: ignore[method-assign]
+    server.startup = startup
     # uvicorn shuts down gracefully on SIGINT/SIGTERM, then raises the signal again with the
     # handlers it found: make those end this call, so the caller still closes the agent (a
     # NAOqi robot is put back as it was) and the process exits 0.

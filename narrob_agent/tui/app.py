@@ -53,16 +53,16 @@ class RobotView(Widget):
     """The robot's camera frame, drawn with half blocks (two pixels a cell)."""
 
     frame: reactive[np.ndarray | None] = reactive(None, layout=False, always_update=True)
-    _lines: ClassVar[list] = []  # replaced per instance by show()
+    _lines: tuple = ()  # replaced per instance by show()
 
     def show(self, frame: np.ndarray, lines: list) -> None:
         """A frame and its cells, converted already (in the renderer's thread)."""
-        self._lines = lines
+        self._lines = tuple(lines)
         self.frame = frame
 
     def watch_frame(self, frame: np.ndarray | None) -> None:
         if frame is None:
-            self._lines = []
+            self._lines = ()
 
     def render_line(self, y: int) -> Strip:
         if y >= len(self._lines):
