@@ -401,6 +401,13 @@ class GestureMatcher:
             return "negated"
         if self._ceased(tokens, kids, lemmas, i):
             return "ceased"
+        unreal = self._not_in_the_scene(tokens, kids, lemmas, i)
+        if unreal:
+            return unreal
+        if tok.pos == "VERB" and _plural_noun(tag.label) and tok.text.lower() != tag.label.lower():
+            return "a verb for a label that names a thing"  # "tore it" is no "tears"
+        if tok.pos == "VERB" and self._needs_a_sentient_subject(tag) and self._inanimate_subject(tokens, kids, i):
+            return "an experiencer verb without a sentient subject"  # "a soft voice cried"
         head = tok.head
         if tok.pos in ("NOUN", "PROPN") and 0 <= head < len(tokens) and lemmas[head] in ("like", "as"):
             return "simile"
@@ -410,9 +417,12 @@ class GestureMatcher:
         verb_label = self._label_lexname(tag) is not None
         if verb_label and tok.dep == "amod":
             return "a participle as an adjective"  # "the following morning"
+        if tok.pos == "VERB" and tok.dep == "acl" and not any(tokens[c].dep in ("aux", "mark") for c in kids[i]):
+            return "a participle describing a noun"  # "the eldest leading the way"
         if verb_label and tok.pos == "NOUN" and _noun_lexname(lemmas[i]) in _NOT_AN_ACT:
             return "a noun of another kind"  # "to his great wonder"
-        if tok.pos == "VERB" and any(tokens[k].dep in ("acomp", "attr", "oprd") for k in kids[i]):
+        if tok.pos == "VERB" and any(tokens[k].dep in ("acomp", "attr", "oprd") or _graded_adjective(tokens, kids, k)
+                                     for k in kids[i]):
             return "linking verb"
         if tok.pos == "VERB" and len(label_words) == 1:
             frame = self._frame(sentence, kids, i)
@@ -442,7 +452,11 @@ class GestureMatcher:
         return chain
 
     def _negated(self, tokens, kids, lemmas, i: int) -> bool:
-        for k in self._clause(tokens, i):
+        for k in self._negation_scope(tokens, i):
+            # "without thinking of it", "without tears": the preposition negates what it governs.
+            if tokens[k].dep in ("pcomp", "pobj") and 0 <= tokens[k].head < len(tokens) \
+                    and lemmas[tokens[k].head] == "without":
+                return True
             for c in kids[k]:
                 dep = tokens[c].dep
                 if dep == "neg" or (lemmas[c] in _NEGATIONS and dep in _NEGATING_DEPS):
@@ -451,6 +465,87 @@ class GestureMatcher:
                 if lemmas[c] in ("long", "longer", "more") and any(lemmas[g] in ("no", "not", "never")
                                                                    for g in kids[c]):
                     return True
+                # "listened to nothing", "looked at nobody": a negative pronoun as the verb's
+                # prepositional object empties the act as much as a direct one.
+                if dep == "prep" and any(lemmas[g] in _NEGATIONS and tokens[g].dep == "pobj" for g in kids[c]):
+                    return True
+        return False
+
+    def _negation_scope(self, tokens, i: int) -> list[int]:
+        """The tokens whose negation reaches ``i``: its clause, and through a complement
+        clause (xcomp, and a conjunct of one) the verb that governs it ("knew not what to say
+        or think", "did not want to cry"); a finite clause of its own stops the negation."""
+        chain = self._clause(tokens, i)
+        seen = set(chain)
+        while True:
+            top = chain[-1]
+            head = tokens[top].head
+            if not 0 <= head < len(tokens) or head in seen:
+                return chain
+            if tokens[top].dep == "xcomp" or (tokens[top].dep == "conj" and tokens[head].dep == "xcomp"):
+                for k in self._clause(tokens, head):
+                    if k not in seen:
+                        seen.add(k)
+                        chain.append(k)
+                continue
+            return chain
+
+    def _not_in_the_scene(self, tokens, kids, lemmas, i: int) -> str:
+        """Why the clause of ``i`` tells of no act in the scene ("" when it does): a
+        counterfactual ("would have thought"), a condition or an indirect question ("if she
+        wept", "whether he knocked"), or backstory in the past perfect outside a clause of time
+        ("who had bewailed his fate", against "when he had knocked"). An interjection is said
+        whatever clause the parser hangs it on ("they said no, they had found nothing")."""
+        if tokens[i].pos == "INTJ" or tokens[i].dep == "discourse":
+            return ""
+        for k in self._clause(tokens, i):
+            aux = [c for c in kids[k] if tokens[c].dep in ("aux", "aux:pass")]
+            aux += [g for c in aux for g in kids[c] if tokens[g].dep == "aux"]  # "would" on "have"
+            if (any(tokens[c].text.lower() in _MODALS for c in aux) and any(lemmas[c] == "have" for c in aux)):
+                return "counterfactual"
+            marks = [c for c in kids[k] if tokens[c].dep == "mark"]
+            # "as if"/"as though" stays: in the tales it introduces what a character sees in
+            # a vision ("as though she were sitting before a large iron stove").
+            if any(lemmas[c] in ("if", "unless", "whether") for c in marks) and not any(
+                    lemmas[c] == "as" for c in marks):
+                return "hypothetical"
+            if (any(tokens[c].text.lower() in ("had", "'d") for c in aux)
+                    and not any(tokens[c].text.lower() in _MODALS for c in aux)
+                    and not (tokens[k].dep == "advcl" and any(
+                        tokens[c].dep in ("mark", "advmod") and lemmas[c] in _TIME_MARKS for c in kids[k]))):
+                return "past perfect: backstory"
+        return ""
+
+    def _needs_a_sentient_subject(self, tag: GestureTag) -> bool:
+        """Whether the label's verb sense is an experience of the body, senses, mind or
+        feelings that WordNet's verb frames give only to "Somebody" (cry.v.02: "Somebody
+        cries"; shout.v.02, "Something cries", is another sense)."""
+        entry = next((e for e in self.lexicon.phrases.get((tag.label.lower(),), ())
+                      if e.gesture == tag.gesture and e.synset), None)
+        if entry is None:
+            return False
+        syn = self.scorer.wn.synset(entry.synset)
+        if syn.lexname() not in _EXPERIENCES:
+            return False
+        frames = [f for lemma in syn.lemmas() for f in lemma.frame_strings()]
+        return bool(frames) and not any(f.startswith("Something") or f.startswith("It ") for f in frames)
+
+    @staticmethod
+    def _inanimate_subject(tokens, kids, i: int) -> bool:
+        """Whether verb ``i`` (or the verb it is conjoined to) has an active subject that is a
+        common noun naming no person or animal in its most frequent WordNet sense."""
+        k = i
+        for _ in range(3):
+            subj = next((c for c in kids[k] if tokens[c].dep in ("nsubj", "csubj")), None)
+            if subj is not None:
+                tok = tokens[subj]
+                if tok.pos != "NOUN":
+                    return False
+                kind = _noun_lexname(tok.lemma.lower())
+                return kind is not None and kind not in _SENTIENT
+            if tokens[k].dep != "conj" or not 0 <= tokens[k].head < len(tokens):
+                return False
+            k = tokens[k].head
         return False
 
     @staticmethod
@@ -491,7 +586,7 @@ class GestureMatcher:
         nouns = [c for c in kids[i] if tokens[c].dep in ("obj", "dobj") and tokens[c].pos == "NOUN"]
         if tokens[i].dep in ("relcl", "acl:relcl") and 0 <= tokens[i].head < len(tokens):
             nouns.append(tokens[i].head)
-        if any(_noun_lexname(low[c]) == "noun.communication" for c in nouns):
+        if any(_thing_lexname(low[c]) == "noun.communication" for c in nouns):
             return "verb.cognition"
         # "heard this": a demonstrative points back at what was said.
         if any(tokens[c].dep in ("obj", "dobj") and low[c] in ("this", "that", "it") for c in kids[i]):
@@ -530,6 +625,28 @@ def _noun_lexname(lemma: str) -> str | None:
 
 
 @functools.lru_cache(maxsize=4096)
+def _thing_lexname(lemma: str) -> str | None:
+    """The lexicographer file of a noun's most frequent sense that is not a person: a word
+    heard or seen as an object ("all this good counsel") is what it says, not who gives it."""
+    from narrob_agent.wordnet import wordnet
+
+    kinds = [s.lexname() for s in wordnet().synsets(lemma, "n")]
+    return next((k for k in kinds if k != "noun.person"), kinds[0] if kinds else None)
+
+
+def _graded_adjective(tokens, kids, k: int) -> bool:
+    """Whether token ``k`` is an adjective the tagger took for an adverb, seen by a degree
+    word on it and an adjective sense in WordNet ("looking so pretty", "looked very ill")."""
+    from narrob_agent.wordnet import wordnet
+
+    tok = tokens[k]
+    if tok.pos != "ADV" or tok.dep != "advmod" or tok.text.lower().endswith("ly"):
+        return False
+    graded = any(tokens[g].dep == "advmod" and tokens[g].lemma.lower() in _DEGREE for g in kids[k])
+    return graded and bool(wordnet().synsets(tok.text.lower(), "a"))
+
+
+@functools.lru_cache(maxsize=4096)
 def _verb_form(word: str) -> str | None:
     """The verb an inflected form belongs to ("thought" -> "think"), if it is one."""
     from narrob_agent.wordnet import wordnet
@@ -553,6 +670,19 @@ def repair_tags(sentence: Sentence) -> Sentence:
                 tokens[k] = Token(tok.i, tok.text, verb, "VERB", tok.head, tok.dep, tok.start_char, tok.end_char)
                 changed = True
     return Sentence(sentence.text, sentence.start_char, sentence.end_char, tuple(tokens)) if changed else sentence
+
+
+@functools.lru_cache(maxsize=1024)
+def _plural_noun(label: str) -> bool:
+    """Whether a one-word label is written as a plural noun ("tears"): it names a thing, and
+    a verb form of the same lemma ("tear", "tore": rip) is another word."""
+    from narrob_agent.wordnet import wordnet
+
+    word = label.lower()
+    if " " in word:
+        return False
+    bases = {lemma.name().lower() for syn in wordnet().synsets(word, "n") for lemma in syn.lemmas()}
+    return any(word in (base + "s", base + "es") for base in bases)
 
 
 def _imperative(tokens, kids, i: int) -> bool:
@@ -588,6 +718,17 @@ _CLAUSE_DEPS = frozenset({"root", "ROOT", "ccomp", "advcl", "conj", "parataxis",
                           "xcomp"})
 #: Noun kinds that are no act or event a gesture could show ("wonder" the feeling, not the act).
 _NOT_AN_ACT = frozenset({"noun.feeling", "noun.cognition", "noun.state", "noun.attribute", "noun.time"})
+#: Degree words: what they grade is an adjective or adverb.
+_DEGREE = frozenset({"so", "very", "too", "quite", "rather", "most", "more", "less", "extremely", "really"})
+#: Modal verbs: with "have" they make a counterfactual ("would have thought").
+_MODALS = frozenset({"would", "could", "might", "should", "must", "may", "ought", "'d"})
+#: Words that make a clause one of time ("when he had knocked"): a past perfect there is in the scene.
+_TIME_MARKS = frozenset({"when", "after", "before", "as", "till", "until", "once", "while", "since", "soon",
+                         "whenever"})
+#: WordNet verb files of experiences (body, senses, mind, feelings), and the noun files of
+#: what can have them.
+_EXPERIENCES = frozenset({"verb.body", "verb.perception", "verb.cognition", "verb.emotion"})
+_SENTIENT = frozenset({"noun.person", "noun.animal", "noun.group"})
 #: Verbs of ceasing: what they govern is not being done.
 _CEASE = frozenset({"stop", "cease", "quit", "finish", "end", "halt"})
 #: One-word labels that name a speech act towards the listener: a gesture only as a command.

@@ -91,3 +91,45 @@ def test_two_gestures_in_a_long_sentence_one_in_a_short(library_annotator):
     one = _performed(library_annotator, "The wolf knocked and thought.")
     assert len(one[0]) == 1
     assert _performed(library_annotator, long) != [] and choose([], ChoiceConfig()) == []
+
+
+# Each kind of false positive found over the 12 labelled tales, on sentences of our own; the
+# gesture is removed where the kind applies and kept in the nearest sentence where it does not.
+@pytest.mark.parametrize("text, gone", [
+    # Negation reaches through "without", a negative prepositional object and into the
+    # complement of a negated verb.
+    ("She walked home without weeping.", "CryGesture"),
+    ("He paid for the bread without thinking of the price.", "ThinkGesture"),
+    ("The giant listened to nobody.", "HearGesture"),
+    ("The miller did not want to weep.", "CryGesture"),
+    # Not in the scene: a counterfactual, a condition, an indirect question, backstory.
+    ("She would have wept, but the fairy came.", "CryGesture"),
+    ("Who could have thought it?", "ThinkGesture"),
+    ("If the soldier knocks, open the door.", "KnockGesture"),
+    ("The queen asked whether the boy had knocked.", "KnockGesture"),
+    ("The old servant, who had wept for his master for seven years, drove the coach.", "CryGesture"),
+    ("The fisherman told his wife that the old man had knocked at the window.", "KnockGesture"),
+    # Word sense: a plural label ("tears") is a thing, not the verb "tear"; weeping needs
+    # someone to weep; a participle describing a noun; a linking verb with an adjective the
+    # tagger took for an adverb; words heard as counsel, not as a sound.
+    ("The wolves tore the sheep apart.", "CryGesture"),
+    ("The wind cried in the chimney all night.", "CryGesture"),
+    ("They met a boy leading a donkey.", "FollowGesture"),
+    ("The children looked so pretty in their new clothes.", "LookGesture"),
+    ("When the prince heard this wise counsel, he set off at once.", "HearGesture"),
+])
+def test_kinds_of_false_positive_remove_the_gesture(library_annotator, text, gone):
+    assert gone not in _all(library_annotator, text)
+
+
+@pytest.mark.parametrize("text, kept", [
+    ("When the wolf had knocked three times, the door opened.", "KnockGesture"),
+    ("The girl said no, she had seen nothing.", "NoGesture"),
+    ("Tears ran down her cheeks.", "CryGesture"),
+    ("The child cried in the chimney all night.", "CryGesture"),
+    ("The boy led the donkey to the market.", "FollowGesture"),
+    ("The prince heard a knocking at the gate.", "HearGesture"),
+    ("She began to weep, for she did not know the way.", "CryGesture"),
+])
+def test_the_same_words_in_the_scene_keep_the_gesture(library_annotator, text, kept):
+    assert kept in _all(library_annotator, text)
