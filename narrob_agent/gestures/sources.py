@@ -31,6 +31,7 @@ import numpy as np
 from narrob_agent import fileio
 from narrob_agent.errors import NarrobError
 from narrob_agent.gestures.skeleton import NITE_JOINTS, SkeletonFrame, part_valid, stack_frames
+from narrob_agent.gestures.textnum import delimited_columns
 
 #: Bytes of one NiTE frame: 15 joints x 9 float64.
 NITE_FRAME_BYTES = 15 * 9 * 8
@@ -614,8 +615,9 @@ def _kinect_arrays(path: Path, sep: str | None, joints: int, index: np.ndarray):
     (mixed widths, a value that is not a number, a non-finite time, not UTF-8): the
     line-by-line reader then gives the answer or the error, naming the line.
 
-    Only the columns of the 15 joints used are converted (numpy's C parser); the others are
-    checked to hold only the bytes of numbers.
+    Only the columns of the 15 joints used are converted (by :mod:`~narrob_agent.gestures.textnum`
+    for the usual regular file, else numpy's C parser); the others are checked to hold only the
+    bytes of numbers.
     """
     data = fileio.read_bytes(path, "skeleton", path.name)
     if data.startswith(b"\xef\xbb\xbf"):
@@ -633,6 +635,45 @@ def _kinect_arrays(path: Path, sep: str | None, joints: int, index: np.ndarray):
         if not _is_header(fields, counts_ok):
             return None
         data = data[first_end + 1:] if first_end >= 0 else b""   # a header (only ever the first line)
+    rows = _regular_rows(data, sep, joints, index)
+    if rows is None:
+        rows = _loadtxt_rows(data, sep, joints, index)
+    if rows is None or not len(rows) or not np.isfinite(rows[:, 0]).all():
+        return None
+    n = len(rows)
+    per = (rows.shape[1] - 1) // 15
+    table = rows[:, 1:].reshape(n, 15, per)
+    times = rows[:, 0].copy()
+    pos = table[:, :, :3].copy()
+    conf = _state_conf(table[:, :, 3]) if per == 4 else np.ones((n, 15))
+    quat = np.zeros((n, 15, 4))
+    quat[:, :, 0] = 1.0
+    return times, pos, quat, conf, np.zeros((n, 15))
+
+
+def _columns(joints: int, index: np.ndarray, width: int) -> list[int] | None:
+    """The time's and the 15 used joints' columns of a line of ``width`` values (None: not a frame)."""
+    if width not in (1 + joints * 4, 1 + joints * 3):
+        return None
+    per = 4 if width == 1 + joints * 4 else 3
+    return [0] + [1 + int(k) * per + c for k in index for c in range(per)]
+
+
+def _regular_rows(data: bytes, sep: str | None, joints: int, index: np.ndarray) -> np.ndarray | None:
+    """The used columns of a file whose every line has the same fields, one separator between
+    them (a comma, or for whitespace one space): :func:`~narrob_agent.gestures.textnum.delimited_columns`,
+    the quick path; None for anything else."""
+    cut = b"," if sep else b" "
+    end = data.find(b"\n", 0, 1 << 16)
+    first = data[:end if end >= 0 else 1 << 16]
+    width = first.count(cut) + (0 if first.endswith(cut) else 1)
+    columns = _columns(joints, index, width)
+    return None if columns is None else delimited_columns(data, cut, columns, width)
+
+
+def _loadtxt_rows(data: bytes, sep: str | None, joints: int, index: np.ndarray) -> np.ndarray | None:
+    """The used columns by numpy's text reader (any whitespace, spaces around values, blank
+    lines, nan); None when the file is not regular."""
     if data.translate(None, _NUMBER_BYTES):
         return None
     raw = data.decode("ascii").split("\n")
@@ -656,25 +697,14 @@ def _kinect_arrays(path: Path, sep: str | None, joints: int, index: np.ndarray):
         counts = {len(line.split()) for line in lines}
     if len(counts) != 1:
         return None
-    width = counts.pop()
-    if width not in counts_ok:
+    columns = _columns(joints, index, counts.pop())
+    if columns is None:
         return None
-    per = 4 if width == 1 + joints * 4 else 3
-    columns = [0] + [1 + int(k) * per + c for k in index for c in range(per)]
     try:
         rows = np.loadtxt(lines, delimiter=sep, usecols=columns, comments=None, ndmin=2, dtype=float)
     except ValueError:
         return None
-    if len(rows) != len(lines) or not np.isfinite(rows[:, 0]).all():
-        return None
-    n = len(rows)
-    table = rows[:, 1:].reshape(n, 15, per)
-    times = rows[:, 0].copy()
-    pos = table[:, :, :3].copy()
-    conf = _state_conf(table[:, :, 3]) if per == 4 else np.ones((n, 15))
-    quat = np.zeros((n, 15, 4))
-    quat[:, :, 0] = 1.0
-    return times, pos, quat, conf, np.zeros((n, 15))
+    return rows if len(rows) == len(lines) else None
 
 
 def _kinect2_arrays(path: Path):

@@ -1,0 +1,46 @@
+"""The vectorised number reader gives exactly what ``float`` gives, or declines."""
+
+import numpy as np
+import pytest
+
+from narrob_agent.gestures.textnum import delimited_columns
+
+pytestmark = pytest.mark.skipif(not hasattr(np, "bitwise_count"), reason="needs numpy 2 (bitwise_count)")
+
+
+def _numbers(rng, n):
+    """Numbers written the ways files write them: %g, fixed decimals, integers, signs, exponents."""
+    out = []
+    for _ in range(n):
+        kind = rng.integers(8)
+        x = float(rng.normal() * 10.0 ** rng.integers(-6, 9))
+        out.append({0: f"{x:g}", 1: f"{x:.6f}", 2: f"{x:.9g}", 3: str(int(x)), 4: repr(x),
+                    5: f"{x:.15g}", 6: f"{x:e}", 7: f"{abs(x):.3f}"}[int(kind)])
+    return out
+
+
+def test_every_column_equals_float_of_its_text():
+    rng = np.random.default_rng(3)
+    rows = [_numbers(rng, 7) for _ in range(3000)]
+    rows += [["0", "-0", "1.", ".5", "-.5", "123456789012345", "0.000000000000001"]]
+    for trailing in ("", ","):
+        text = "".join(",".join(r) + trailing + "\n" for r in rows).encode()
+        got = delimited_columns(text, b",", list(range(7)), 7)
+        want = np.array([[float(v) for v in r] for r in rows])
+        assert got is not None and got.shape == want.shape
+        assert np.array_equal(got, want) and np.array_equal(np.signbit(got), np.signbit(want))
+    spaced = "".join(" ".join(r) + "\n" for r in rows).encode()
+    assert np.array_equal(delimited_columns(spaced, b" ", [6, 0, 3], 7), want[:, [6, 0, 3]])
+
+
+def test_irregular_text_is_declined():
+    good = b"1,2.5,3\n4,-5,6\n"
+    assert delimited_columns(good, b",", [0, 1, 2], 3).tolist() == [[1, 2.5, 3], [4, -5, 6]]
+    assert delimited_columns(good + b"\n\n", b",", [1], 3).tolist() == [[2.5], [-5]]   # blank lines at the end
+    for bad in (b"1,2,3\n4,5\n", b"1,2,3\n\n4,5,6\n", b"1,2,3\r\n4,5,6\r\n", b"1,x,3\n", b"1,,3\n", b"1,2-3,4\n",
+                b"1,2.3.4,5\n", b"1,-,3\n", b"1,.,3\n", b"1,nan,3\n", b"1,2,3,\n4,5,6\n", b"1,2,3\n4,5,6,7\n",
+                b"1,1e,3\n", b"1," + b"1" * 40 + b"x,3\n", b""):
+        assert delimited_columns(bad, b",", [0, 1, 2], 3) is None, bad
+    assert delimited_columns(good, b",", [0, 1, 2], 4) is None          # not the width asked for
+    long = b"1," + b"1" * 30 + b",3\n"                                   # more than 15 digits: float reads it
+    assert delimited_columns(long, b",", [1], 3).tolist() == [[float("1" * 30)]]
