@@ -77,6 +77,52 @@ def _window_lines(times: np.ndarray, vals: np.ndarray, rows: np.ndarray, lo: np.
     return out
 
 
+def _check_windows(wt: np.ndarray, wy: np.ndarray, count: np.ndarray, rejected: np.ndarray, t: np.ndarray,
+                   y: np.ndarray, threshold: float, max_rejections: int, group: int):
+    """One spike check of :class:`LineOfBestFit` for S windows at once (streaming is S = 1).
+
+    ``wt`` (S, K) and ``wy`` (S, K, m) hold each window's samples right-aligned, zeros before
+    them (``count`` samples, at least 2); ``t`` (S,) and ``y`` (S, m) are the new samples.
+    Returns the cleaned samples, the new rejection counts, the spikes per row, the
+    accepted jumps (S, m) and the windows with those signals restarted from the new level.
+    Sums run in sample order, the same for any S, so the batch path equals streaming exactly.
+    """
+    size = wt.shape[1]
+    used = np.arange(size) >= (size - count)[:, None]
+    tsum = wt[:, 0]
+    for j in range(1, size):
+        tsum = tsum + wt[:, j]
+    tm = tsum / count
+    dt = np.where(used, wt - tm[:, None], 0.0)
+    var = dt[:, 0] * dt[:, 0]
+    ysum = wy[:, 0]
+    for j in range(1, size):
+        var = var + dt[:, j] * dt[:, j]
+        ysum = ysum + wy[:, j]
+    mean = ysum / count[:, None]
+    cov = dt[:, 0, None] * (wy[:, 0] - mean)
+    for j in range(1, size):
+        cov = cov + dt[:, j, None] * (wy[:, j] - mean)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        line = np.where((var > 1e-18)[:, None], mean + cov / var[:, None] * (t - tm)[:, None], mean)
+    dev = np.abs(y - line)
+    if group > 1:
+        parts = dev.reshape(len(dev), -1, group)
+        square = parts[..., 0] * parts[..., 0]
+        for j in range(1, group):
+            square = square + parts[..., j] * parts[..., j]
+        dev = np.repeat(np.sqrt(square), group, axis=1)
+    jump = dev > threshold
+    spike = jump & (rejected < max_rejections)
+    accepted = jump & ~spike
+    # Hold the last good sample (an extrapolated line can wander during a spike).
+    cleaned = np.where(spike, wy[:, -1], y)
+    if accepted.any():
+        # A jump that persisted: restart those signals' windows from the new level.
+        wy = np.where(accepted[:, None, :] & used[:, :, None], cleaned[:, None, :], wy)
+    return cleaned, np.where(spike, rejected + 1, 0), spike.sum(1), accepted, wy
+
+
 #: The longest line-of-best-fit window (10 s at 30 frames/s); the paper's k is a handful.
 MAX_K = 300
 
@@ -119,23 +165,13 @@ class LineOfBestFit:
         if self._y is None:
             self._y = np.empty((0, y.size))
             self._rejected = np.zeros(y.size, dtype=int)
-        if len(self._t) >= 2 and self.spike_threshold is not None:
-            predicted = _line_at(np.array(self._t), self._y, t_s)
-            dev = np.abs(y - predicted)
-            if self.group_size > 1:
-                dev = np.repeat(np.linalg.norm(dev.reshape(-1, self.group_size), axis=1), self.group_size)
-            jump = dev > self.spike_threshold
-            assert self._rejected is not None  # set with self._y
-            spike = jump & (self._rejected < self.max_rejections)
-            accepted_jump = jump & ~spike
-            self.spikes_ += int(spike.sum())
-            self._rejected = np.where(spike, self._rejected + 1, 0)
-            # Hold the last good sample (an extrapolated line can wander during a spike).
-            y = np.where(spike, self._y[-1], y)
-            self._touched = bool(spike.any() or accepted_jump.any())
-            if accepted_jump.any():
-                # A jump that persisted: restart those signals' windows from the new level.
-                self._y[:, accepted_jump] = y[accepted_jump]
+        if len(self._t) >= 2 and self.spike_threshold is not None and self._rejected is not None:
+            cleaned, rejected, spikes, accepted, window = _check_windows(
+                np.array([self._t]), self._y[None], np.array([len(self._t)]), self._rejected[None],
+                np.array([float(t_s)]), y[None], self.spike_threshold, self.max_rejections, self.group_size)
+            y, self._rejected, self._y = cleaned[0], rejected[0], window[0]
+            self.spikes_ += int(spikes[0])
+            self._touched = bool(spikes[0] or accepted.any())
         self._t.append(float(t_s))
         self._y = np.vstack([self._y, y])[-self.k:]
         self._t = self._t[-self.k:]
@@ -160,28 +196,64 @@ class LineOfBestFit:
         n = len(times)
         if self.spike_threshold is None or n < 3:
             return vals.copy()
-        flagged = np.flatnonzero(self._jump_flags(times, vals))
+        starts = np.flatnonzero(self._jump_flags(times, vals))
         out = vals.copy()
-        i = int(flagged[0]) if len(flagged) else n
-        while i < n:
-            # Nothing was changed in the k samples before i, so streaming's window there
-            # holds the raw samples: start it from them and clean one by one until k
-            # samples in a row pass untouched; from then on the raw check is exact again.
-            lo = max(0, i - self.k)
-            self._t, self._y = times[lo:i].tolist(), out[lo:i].copy()
-            self._rejected = np.zeros(vals.shape[1], dtype=int)
-            quiet = 0
-            while i < n and quiet < self.k:
-                self._touched = False
-                out[i] = self.clean(times[i], vals[i])
-                quiet = 0 if self._touched or self._rejected.any() else quiet + 1
-                i += 1
-            later = flagged[flagged >= i]
-            i = int(later[0]) if len(later) else n
-        spikes = self.spikes_
+        if len(starts):
+            spikes = self._clean_stretches(times, vals, starts, out)
+        else:
+            spikes = 0
         self.reset()
         self.spikes_ = spikes
         return out
+
+    def _clean_stretches(self, times: np.ndarray, vals: np.ndarray, starts: np.ndarray, out: np.ndarray) -> int:
+        """Streaming's cleaning from each flagged sample on, all stretches in step.
+
+        Streaming from a flagged sample i (its window holds the k raw samples before it) goes
+        on until k samples in a row pass untouched; from there the raw check is exact again and
+        the next stretch starts at the next flagged sample. Every flagged sample is run as a
+        start at once (one step of all of them per sample), then the real starts are picked
+        in order and only their stretches written: the others lay inside a real one.
+        """
+        k, m = self.k, vals.shape[1]
+        threshold = float(self.spike_threshold) if self.spike_threshold is not None else np.inf
+        back = starts[:, None] + np.arange(-k, 0)
+        inside = back >= 0
+        wt = np.where(inside, times[np.maximum(back, 0)], 0.0)
+        wy = np.where(inside[..., None], vals[np.maximum(back, 0)], 0.0)
+        count = inside.sum(1)
+        rejected = np.zeros((len(starts), m), dtype=int)
+        quiet = np.zeros(len(starts), dtype=int)
+        ids, at = np.arange(len(starts)), starts.copy()
+        steps: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+        n = len(times)
+        while len(ids):
+            cleaned, rejected, spikes, accepted, wy = _check_windows(
+                wt, wy, count, rejected, times[at], vals[at], threshold, self.max_rejections, self.group_size)
+            steps.append((ids, at, cleaned, spikes))
+            touched = (spikes > 0) | accepted.any(1) | rejected.any(1)
+            quiet = np.where(touched, 0, quiet + 1)
+            # The new sample joins the window; the oldest leaves once it holds k.
+            wt = np.concatenate([wt[:, 1:], times[at][:, None]], 1)
+            wy = np.concatenate([wy[:, 1:], cleaned[:, None]], 1)
+            count = np.minimum(count + 1, k)
+            at = at + 1
+            go = (quiet < k) & (at < n)
+            ids, at, wt, wy, count, rejected, quiet = (a[go] for a in (ids, at, wt, wy, count, rejected, quiet))
+        ends = np.empty(len(starts), dtype=int)
+        for step_ids, step_at, _, _ in steps:
+            ends[step_ids] = step_at + 1
+        real = np.zeros(len(starts), bool)
+        j = 0
+        while j < len(starts):
+            real[j] = True
+            j = int(np.searchsorted(starts, ends[j]))
+        spikes_total = 0
+        for step_ids, step_at, cleaned, spikes in steps:
+            keep = real[step_ids]
+            out[step_at[keep]] = cleaned[keep]
+            spikes_total += int(spikes[keep].sum())
+        return spikes_total
 
     def _jump_flags(self, times: np.ndarray, vals: np.ndarray) -> np.ndarray:
         """(n,) True where a sample strays from the line through the raw samples before it."""

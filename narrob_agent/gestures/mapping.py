@@ -235,41 +235,65 @@ class SkeletonMapper:
         return MappedFrames(angles, valid)
 
     def _exact(self, pos: np.ndarray, quat: np.ndarray, oconf: np.ndarray, previous, valid) -> np.ndarray:
+        # On x, y, z columns of (n,) arrays: the same formulas as _exact_one, and several
+        # times quicker than (n, 3) arrays with einsum and norms (``narrob map`` runs this).
         n = len(pos)
-        R = body_frames(pos)
+
+        def joint(j: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            return pos[:, j, 0], pos[:, j, 1], pos[:, j, 2]
+
+        def sub(a, b):
+            return a[0] - b[0], a[1] - b[1], a[2] - b[2]
+
+        def dot(a, b):
+            return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+        def unit(a):
+            norm = np.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+            return a[0] / norm, a[1] / norm, a[2] / norm
+
+        ls, rs = joint(J.LEFT_SHOULDER), joint(J.RIGHT_SHOULDER)
+        y = unit(sub(ls, rs))
+        up = sub(joint(J.NECK), joint(J.TORSO))
+        k = dot(up, y)
+        z = unit((up[0] - k * y[0], up[1] - k * y[1], up[2] - k * y[2]))
+        x = (y[1] * z[2] - y[2] * z[1], y[2] * z[0] - y[0] * z[2], y[0] * z[1] - y[1] * z[0])
+
+        def body(v):
+            return dot(x, v), dot(y, v), dot(z, v)
+
         out = np.zeros((n, 12))
         for side, (s_i, e_i, h_i), base in (("L", (J.LEFT_SHOULDER, J.LEFT_ELBOW, J.LEFT_HAND), 0),
                                             ("R", (J.RIGHT_SHOULDER, J.RIGHT_ELBOW, J.RIGHT_HAND), 5)):
-            u = _unit(np.einsum("nij,nj->ni", R, pos[:, e_i] - pos[:, s_i]))
-            f = _unit(np.einsum("nij,nj->ni", R, pos[:, h_i] - pos[:, e_i]))
-            roll = np.arcsin(np.clip(u[:, 1], -1.0, 1.0))
-            pitch = np.arctan2(-u[:, 2], u[:, 0])
+            elbow = joint(e_i)
+            u = unit(body(sub(elbow, joint(s_i))))
+            f = unit(body(sub(joint(h_i), elbow)))
+            roll = np.arcsin(np.clip(u[1], -1.0, 1.0))
+            pitch = np.arctan2(-u[2], u[0])
             # Arm straight out sideways: the pitch axis and the arm nearly coincide and pitch
             # is noise. Fade it to 0 (the paper's choice, right for a T-pose) across
             # [singular_roll_rad, +0.1]; elbow yaw below is computed with the pitch actually
             # used, so the forearm still points where the person's does.
             fade = np.clip((np.abs(roll) - self.singular_roll_rad) / 0.1, 0.0, 1.0)
-            pitch = np.where(np.isfinite(pitch), pitch * (1.0 - fade * fade * (3 - 2 * fade)), pitch)
+            pitch = pitch * (1.0 - fade * fade * (3 - 2 * fade))
             if self.pepper_offsets:
                 # Aim the robot's shoulder->elbow line (15 mm off its roll axis) along u.
                 roll = roll - (_ELBOW_OFFSET_ANGLE if side == "L" else -_ELBOW_OFFSET_ANGLE)
             # Forearm in the upper-arm frame: undo pitch (about Y) then roll (about Z).
             cp, sp, cr, sr = np.cos(pitch), np.sin(pitch), np.cos(roll), np.sin(roll)
-            fx1 = cp * f[:, 0] - sp * f[:, 2]
-            fz1 = sp * f[:, 0] + cp * f[:, 2]
-            fy1 = f[:, 1]
-            lx = cr * fx1 + sr * fy1
-            ly = -sr * fx1 + cr * fy1
-            lz = fz1
+            fx1 = cp * f[0] - sp * f[2]
+            lz = sp * f[0] + cp * f[2]
+            ly = -sr * fx1 + cr * f[1]
             if self.pepper_offsets:
                 # Undo the elbow frame's pitch too; the bend is then measured from its axis.
+                lx = cr * fx1 + sr * f[1]
                 ct, st = math.cos(_ELBOW_FRAME_PITCH), math.sin(_ELBOW_FRAME_PITCH)
                 lx, lz = ct * lx + st * lz, -st * lx + ct * lz
                 bend = np.arccos(np.clip(lx, -1.0, 1.0))
             else:
                 # The bend is the angle between the measured segments themselves (not the
                 # faded pitch's frame), so elbow roll stays exact where pitch was faded.
-                bend = np.arccos(np.clip(_dot(u, f), -1.0, 1.0))
+                bend = np.arccos(np.clip(dot(u, f), -1.0, 1.0))
             if side == "L":
                 elbow_roll, elbow_yaw = -bend, np.arctan2(-lz, -ly)
             else:
@@ -284,15 +308,13 @@ class SkeletonMapper:
             out[:, base + 2] = elbow_yaw
             out[:, base + 3] = elbow_roll
         # Head: the facing direction is the quaternion's image of "toward the sensor" (-z).
-        qw, qx, qy, qz = (quat[:, J.HEAD, i] for i in range(4))
-        facing = -np.stack([2 * (qx * qz + qw * qy), 2 * (qy * qz - qw * qx), 1 - 2 * (qx * qx + qy * qy)], -1)
-        fb = np.einsum("nij,nj->ni", R, facing)
         trusted = oconf[:, J.HEAD] >= self.min_orientation_confidence
-        out[:, 10] = np.where(trusted, np.arctan2(fb[:, 1], fb[:, 0]), 0.0)
-        if self.head_pitch == "orientation":
-            out[:, 11] = np.where(trusted, np.arctan2(-fb[:, 2], np.hypot(fb[:, 0], fb[:, 1])), 0.0)
-        else:
-            out[:, 11] = 0.0
+        if trusted.any():
+            qw, qx, qy, qz = (quat[:, J.HEAD, i] for i in range(4))
+            fb = body((-2 * (qx * qz + qw * qy), -2 * (qy * qz - qw * qx), -(1 - 2 * (qx * qx + qy * qy))))
+            out[:, 10] = np.where(trusted, np.arctan2(fb[1], fb[0]), 0.0)
+            if self.head_pitch == "orientation":
+                out[:, 11] = np.where(trusted, np.arctan2(-fb[2], np.hypot(fb[0], fb[1])), 0.0)
         return out
 
     def _exact_one(self, frame: SkeletonFrame) -> MappedFrames:

@@ -81,10 +81,11 @@ def joint_valid(positions_m: np.ndarray, confidence: np.ndarray | None = None,
                 min_confidence: float = MIN_CONFIDENCE) -> np.ndarray:
     """(n, 15) usability of each joint of a batch of positions (n, 15, 3)."""
     pos = np.asarray(positions_m, dtype=float)
-    ok = np.isfinite(pos).all(-1) & (np.abs(pos).sum(-1) > 1e-9)
+    # |x| + |y| + |z| is NaN or infinite when a coordinate is (one pass, not three).
+    size = np.abs(pos[..., 0]) + np.abs(pos[..., 1]) + np.abs(pos[..., 2])
+    ok = np.isfinite(size) & (size > 1e-9)
     if confidence is not None:
-        conf = np.asarray(confidence, dtype=float)
-        ok &= np.nan_to_num(conf, nan=0.0) >= min_confidence
+        ok &= np.asarray(confidence, dtype=float) >= min_confidence   # NaN compares False
     return ok
 
 

@@ -169,3 +169,21 @@ def test_batch_smoothing_equals_streaming_an_hour_into_a_recording():
     f.reset()
     stream = np.stack([f.update(ti, yi) for ti, yi in zip(t[-300:], y[-300:])])
     assert np.abs(batch[-295:] - stream[5:]).max() < 1e-9  # running sums of t^2 were off by 1e-3 here
+
+
+def test_batch_cleaning_equals_streaming_across_joined_takes_and_lasting_jumps():
+    # Takes joined end to start (the person jumps), spikes right at the start, and runs of
+    # spikes that overlap: every stretch cleaned in step must give what streaming gives.
+    rng = np.random.default_rng(21)
+    takes = [np.cumsum(rng.normal(0, 0.01, (150, 6)), 0) + rng.normal(0, 1.0, 6) for _ in range(8)]
+    y = np.concatenate(takes)
+    y[2, :3] += 0.5
+    for at in rng.choice(len(y) - 3, 40, replace=False):
+        y[at:at + rng.integers(1, 4), 3:] += 0.3
+    t = np.arange(len(y)) / 30.0
+    for k in (2, 5, 9):
+        f = LineOfBestFit(k, 0.15, group_size=3)
+        batch, spikes = f.clean_batch(t, y), f.spikes_
+        f.reset()
+        stream = np.stack([f.clean(ti, yi) for ti, yi in zip(t, y)])
+        assert np.array_equal(batch, stream) and spikes == f.spikes_ > 10
