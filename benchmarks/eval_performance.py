@@ -58,13 +58,13 @@ def _annotator(kb):
     return Annotator(kb.labels())
 
 
-def gesture_scores(annotator, split: str, choose_config=None, show: bool = False) -> dict:
+def gesture_scores(annotator, split: str, choose_config=None, show: bool = False, only=None) -> dict:
     from narrob_agent.narrate.gestures import choose
 
     path = LABELS_HELDOUT2 if split == "heldout2" else LABELS
     rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
     rows = [r for r in rows if r["split"] == split]
-    files = sorted({r["file"] for r in rows})
+    files = sorted({r["file"] for r in rows if only is None or r["file"] in only})
     tp = fp = 0
     cand_tp = cand_fp = 0
     recalled = positives = 0
@@ -115,9 +115,96 @@ def gesture_scores(annotator, split: str, choose_config=None, show: bool = False
                                 f"{' '.join(text[s:e].split())[:90]!r}")
     if show:
         print("\n".join(mistakes))
-    return {"split": split, "files": len(files), "positives": positives, "performed": tp + fp,
+    return {"split": split, "files": len(files), "positives": positives, "performed": tp + fp, "right": tp,
+            "recalled": recalled,
             "precision": tp / max(tp + fp, 1), "recall": recalled / max(positives, 1),
             "tags": cand_tp + cand_fp, "tag_precision": cand_tp / max(cand_tp + cand_fp, 1)}
+
+
+#: The thresholds of gesture choice tuned by leave-one-tale-out: T_sim of the similarity stage,
+#: the words from which a sentence takes a second gesture (two in a long sentence is a design
+#: choice: "never" is not on the grid), the least gap between
+#: two gestures of a sentence (variety, repeat_window, is a design choice and stays 3).
+LOTO_GRID = {"t_sim": (0.34, 0.5, 1.0), "long_sentence_words": (12, 16, 20, 25),
+             "min_gap_words": (4, 6, 9)}
+
+
+class _CachedAnnotator:
+    """The annotator's parse of each tale kept, the gesture tags redone for one T_sim."""
+
+    def __init__(self, annotator) -> None:
+        self.annotator, self.parsed, self.memo = annotator, {}, {}
+        self.t_sim = 0.5
+
+    def annotate_text(self, text: str, name: str = "<text>"):
+        import dataclasses
+
+        from narrob_agent.narrate.gestures import GestureConfig, GestureMatcher
+
+        if name not in self.parsed:
+            self.parsed[name] = self.annotator.annotate_text(text, name=name)
+        key = (name, self.t_sim)
+        if key not in self.memo:
+            matcher = GestureMatcher(self.annotator.lexicon, GestureConfig(t_sim=self.t_sim))
+            self.memo[key] = [dataclasses.replace(a, gestures=tuple(matcher.match(a.sentence)))
+                              for a in self.parsed[name]]
+        return self.memo[key]
+
+
+def gesture_loto(annotator, splits=("dev", "heldout")) -> dict:
+    """Leave one tale out over the labelled tales of ``splits``: for each tale, the grid point
+    with the best F0.5 (precision weighted over recall: restraint) on the other tales, scored
+    on that tale. Returns the folds, their mean precision and recall, and the pooled counts."""
+    import itertools
+
+    from narrob_agent.narrate.gestures import ChoiceConfig
+
+    cached = _CachedAnnotator(annotator)
+    rows = [json.loads(line) for line in LABELS.read_text().splitlines() if line.strip()]
+    tales = [(split, name) for split in splits for name in sorted({r["file"] for r in rows if r["split"] == split})]
+    keys = list(LOTO_GRID)
+    grid = [dict(zip(keys, values)) for values in itertools.product(*(LOTO_GRID[k] for k in keys))]
+    counts: dict[tuple, dict] = {}
+    for point in grid:
+        cached.t_sim = point["t_sim"]
+        config = ChoiceConfig(**{k: v for k, v in point.items() if k != "t_sim"})
+        for split, name in tales:
+            counts[(tuple(point.items()), name)] = gesture_scores(cached, split, config, only={name})
+
+    def f05(names, point):
+        right = sum(counts[(tuple(point.items()), n)]["right"] for n in names)
+        performed = sum(counts[(tuple(point.items()), n)]["performed"] for n in names)
+        recalled = sum(counts[(tuple(point.items()), n)]["recalled"] for n in names)
+        positives = sum(counts[(tuple(point.items()), n)]["positives"] for n in names)
+        p, r = right / max(performed, 1), recalled / max(positives, 1)
+        return 1.25 * p * r / max(0.25 * p + r, 1e-9)
+
+    folds = []
+    names = [n for _s, n in tales]
+    for name in names:
+        train = [n for n in names if n != name]
+        best = max(grid, key=lambda point: (round(f05(train, point), 6), point == grid_default(grid)))
+        got = counts[(tuple(best.items()), name)]
+        folds.append({"tale": name, "chosen": best, "performed": got["performed"], "right": got["right"],
+                      "positives": got["positives"], "recalled": got["recalled"],
+                      "precision": got["right"] / max(got["performed"], 1),
+                      "recall": got["recalled"] / max(got["positives"], 1)})
+    total = {k: sum(f[k] for f in folds) for k in ("performed", "right", "positives", "recalled")}
+    on_all = max(grid, key=lambda point: (round(f05(names, point), 6), point == grid_default(grid)))
+    return {"folds": folds, "tales": len(folds), "chosen_on_all": on_all, "defaults": grid_default(grid),
+            "mean_precision": float(np.mean([f["precision"] for f in folds if f["performed"]])),
+            "mean_recall": float(np.mean([f["recall"] for f in folds if f["positives"]])),
+            "pooled_precision": total["right"] / max(total["performed"], 1),
+            "pooled_recall": total["recalled"] / max(total["positives"], 1), **total}
+
+
+def grid_default(grid) -> dict:
+    """The grid point of the shipped defaults (a tie on the training tales keeps them)."""
+    from narrob_agent.narrate.gestures import ChoiceConfig, GestureConfig
+
+    choice, match = ChoiceConfig(), GestureConfig()
+    want = {"t_sim": match.t_sim, **{k: getattr(choice, k) for k in LOTO_GRID if k != "t_sim"}}
+    return next((point for point in grid if point == want), grid[0])
 
 
 # ------------------------------------------------------------------------------------- motion
@@ -311,6 +398,11 @@ def _write_doc(results: dict) -> None:
     body = "\n\n".join(parts)
     text = DOC.read_text()
     pattern = re.compile(r"<!-- begin performance -->.*?<!-- end performance -->", re.S)
+    old_table = re.compile(r"^\| labels \| tales \|.*?(?=\n\n|\n<!--)", re.S | re.M)
+    if set(results) == {"gestures"} and pattern.search(text) and old_table.search(text):
+        # A gestures-only run replaces the gestures table and keeps the motion and voice ones.
+        atomic_write_text(DOC, old_table.sub(lambda _m: parts[1], text, count=1))
+        return
     section = f"<!-- begin performance -->\n{body}\n<!-- end performance -->"
     text = pattern.sub(lambda _m: section, text) if pattern.search(text) else text.rstrip() + "\n\n" + section + "\n"
     atomic_write_text(DOC, text)
@@ -322,6 +414,43 @@ def _write_doc(results: dict) -> None:
                       table(["story", "x real time, both cores, machine shared with 7 jobs"], rows) + extra)
 
 
+def _write_gesture_choice(plain: list[dict], loto: dict) -> None:
+    """The gesture choice figures: plain (the shipped thresholds, chosen on all 12 tales) and
+    leave one tale out, into docs/narration.md (between markers) and docs/benchmarks.md."""
+    from narrob_agent.fileio import atomic_write_text
+
+    right = sum(r["right"] for r in plain)
+    performed = sum(r["performed"] for r in plain)
+    recalled = sum(r["recalled"] for r in plain)
+    positives = sum(r["positives"] for r in plain)
+    rows = [[f"plain, {r['split']} tales", r["files"], r["positives"], r["performed"], f"{r['precision']:.3f}",
+             f"{r['recall']:.3f}"] for r in plain]
+    rows.append(["plain, all 12 tales", sum(r["files"] for r in plain), positives, performed,
+                 f"{right / max(performed, 1):.3f}", f"{recalled / max(positives, 1):.3f}"])
+    rows.append([f"leave one tale out, mean of {loto['tales']} folds", loto["tales"], loto["positives"],
+                 loto["performed"], f"{loto['mean_precision']:.3f}", f"{loto['mean_recall']:.3f}"])
+    rows.append(["leave one tale out, pooled", loto["tales"], loto["positives"], loto["performed"],
+                 f"{loto['pooled_precision']:.3f}", f"{loto['pooled_recall']:.3f}"])
+    folds = table(["left-out tale", "performed", "precision", "recall", "chosen on the other 11"],
+                  [[f["tale"], f["performed"], f"{f['precision']:.3f}", f"{f['recall']:.3f}",
+                    ", ".join(f"{k} {v}" for k, v in f["chosen"].items())] for f in loto["folds"]])
+    grid = ", ".join(f"{k} {list(v)}" for k, v in LOTO_GRID.items())
+    body = (table(["figures", "tales", "labelled sentences", "gestures performed", "precision", "recall"], rows)
+            + f"\n\nGrid: {grid}; each fold keeps the point with the best F0.5 on the other 11 tales (ties keep the "
+              f"shipped defaults). Chosen on all 12: {loto['chosen_on_all']}; shipped: {loto['defaults']}.\n\n"
+            + folds
+            + f"\n\nQuality, not speed: the load average ({os.getloadavg()[0]:.1f}) does not change these figures. "
+              "The false positives by cause, before and after, and what the thresholds do: docs/narration.md, "
+              "\"Gesture choice\".")
+    write_section("gesture-choice", "Gesture choice (hand labels of 12 shared tales)", body)
+    stamp = f"_Measured {time.strftime('%Y-%m-%d %H:%M')} UTC on {machine()}._\n\n"
+    text = DOC.read_text()
+    pattern = re.compile(r"<!-- begin gesture-choice -->.*?<!-- end gesture-choice -->", re.S)
+    section = f"<!-- begin gesture-choice -->\n{stamp}{body}\n<!-- end gesture-choice -->"
+    text = pattern.sub(lambda _m: section, text) if pattern.search(text) else text.rstrip() + "\n\n" + section + "\n"
+    atomic_write_text(DOC, text)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--part", default="all", choices=("gestures", "motion", "voice", "speed", "all"))
@@ -329,6 +458,10 @@ def main() -> None:
     parser.add_argument("--heldout", action="store_true", help="also score the held-out labels (once)")
     parser.add_argument("--heldout2", action="store_true",
                         help="also score the second held-out set, labels_heldout2.jsonl (once)")
+    parser.add_argument("--loto", action="store_true",
+                        help="gestures: leave one tale out over the 12 dev and held-out tales (thresholds chosen on "
+                             "11, scored on the 12th); writes docs/narration.md's and docs/benchmarks.md's gesture "
+                             "choice figures")
     parser.add_argument("--show", action="store_true", help="print every mistake on the dev split")
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args()
@@ -348,6 +481,21 @@ def main() -> None:
                 print(f"gestures {r['split']}: {r['files']} tales, {r['positives']} labelled sentences, "
                       f"{r['performed']} performed, precision {r['precision']:.3f}, recall {r['recall']:.3f} "
                       f"(all {r['tags']} tags: precision {r['tag_precision']:.3f})", flush=True)
+            if args.loto:
+                plain = [r for r in results["gestures"] if r["split"] != "heldout2"]
+                if not args.heldout:
+                    plain.append(gesture_scores(annotator, "heldout"))
+                loto = gesture_loto(annotator)
+                for f in loto["folds"]:
+                    print(f"loto {f['tale'][:40]:40s} precision {f['precision']:.3f} ({f['right']}/{f['performed']}) "
+                          f"recall {f['recall']:.3f} ({f['recalled']}/{f['positives']}) chosen {f['chosen']}")
+                print(f"loto: mean over {loto['tales']} folds precision {loto['mean_precision']:.3f} recall "
+                      f"{loto['mean_recall']:.3f}; pooled precision {loto['pooled_precision']:.3f} recall "
+                      f"{loto['pooled_recall']:.3f}; chosen on all tales {loto['chosen_on_all']}, shipped "
+                      f"{loto['defaults']}", flush=True)
+                if not args.no_write:
+                    _write_gesture_choice(plain, loto)
+                results["gestures"] = plain + [r for r in results["gestures"] if r["split"] == "heldout2"]
         if args.part in ("voice", "all"):
             results["voice"] = voice(kb, _annotator(kb))
         if args.part in ("speed", "all"):
@@ -356,7 +504,7 @@ def main() -> None:
         if args.part in ("motion", "all"):
             results["motion"] = motion(kb, _annotator(kb), limit=args.stories)
     print(machine())
-    if not args.no_write:
+    if not args.no_write and results:
         _write_doc(results)
 
 

@@ -36,8 +36,10 @@ class GestureConfig:
     Attributes:
         t_sim: the paper's T_sim in [0, 1]: the least WordNet path similarity between a verb's
             most frequent sense and a label's sense for the verb to trigger that gesture. 0.5 is
-            a direct is-a neighbour (weep -> sob's parent), 1.0 the same sense; the paper gives
-            no number, 0.5 keeps "went" from triggering "come" only when a direct match exists.
+            a direct is-a neighbour (weep -> sob's parent), 1.0 the same sense (a synonym); the
+            paper gives no number. 1.0 was chosen by leave-one-tale-out over the 12 labelled
+            tales (benchmarks/eval_performance.py --loto): at 0.5 the stage performed one
+            gesture there, and it was wrong ("peeped back at the house" -> Look).
         similarity_only_without_direct: the paper's "otherwise": score verbs only in sentences
             where no label matched directly.
         phrase_senses: let multi-word labels take part in the similarity stage through their
@@ -53,7 +55,7 @@ class GestureConfig:
             sense, a command word that is not a command).
     """
 
-    t_sim: float = 0.5
+    t_sim: float = 1.0
     similarity_only_without_direct: bool = True
     phrase_senses: bool = False
     general_verbs: bool = False
@@ -499,6 +501,10 @@ class GestureMatcher:
         if tokens[i].pos == "INTJ" or tokens[i].dep == "discourse":
             return ""
         for k in self._clause(tokens, i):
+            head = tokens[k].head
+            if (tokens[k].dep in ("relcl", "acl:relcl") and 0 <= head < len(tokens)
+                    and lemmas[head] in _ANYONE):
+                return "generic: anyone who does it"  # "loved by everyone who looked at her"
             aux = [c for c in kids[k] if tokens[c].dep in ("aux", "aux:pass")]
             aux += [g for c in aux for g in kids[c] if tokens[g].dep == "aux"]  # "would" on "have"
             if (any(tokens[c].text.lower() in _MODALS for c in aux) and any(lemmas[c] == "have" for c in aux)):
@@ -613,7 +619,12 @@ class GestureMatcher:
         if noun is None or tokens[noun].pos == "PRON":
             return tokens[i].dep != "amod" or noun is None
         senses = self.scorer.wn.synsets(lemmas[noun], "n")
-        return bool(senses) and senses[0].lexname() in _CONCRETE
+        if not senses or senses[0].lexname() not in _CONCRETE:
+            return False
+        # A gathering of people ("a great feast", "a large crowd") has a number, not a size
+        # the hands could show; a collection of things ("a great heap", "a great forest") has.
+        people = self.scorer.wn.synset("social_group.n.01")
+        return not (senses[0].lexname() == "noun.group" and people in senses[0].closure(lambda x: x.hypernyms()))
 
 
 @functools.lru_cache(maxsize=4096)
@@ -720,6 +731,8 @@ _CLAUSE_DEPS = frozenset({"root", "ROOT", "ccomp", "advcl", "conj", "parataxis",
 _NOT_AN_ACT = frozenset({"noun.feeling", "noun.cognition", "noun.state", "noun.attribute", "noun.time"})
 #: Degree words: what they grade is an adjective or adverb.
 _DEGREE = frozenset({"so", "very", "too", "quite", "rather", "most", "more", "less", "extremely", "really"})
+#: Pronouns of anyone at all: a relative clause on them says what is generally so.
+_ANYONE = frozenset({"everyone", "everybody", "anyone", "anybody", "whoever", "all", "those", "whosoever"})
 #: Modal verbs: with "have" they make a counterfactual ("would have thought").
 _MODALS = frozenset({"would", "could", "might", "should", "must", "may", "ought", "'d"})
 #: Words that make a clause one of time ("when he had knocked"): a past perfect there is in the scene.
@@ -763,12 +776,16 @@ class ChoiceConfig:
             (time for the first to be seen).
         repeat_window: a gesture is not performed again within this many sentences, unless
             the text repeats itself (the same sentence again, a refrain).
+
+    ``long_sentence_words`` and ``min_gap_words`` were chosen by leave-one-tale-out over the 12
+    labelled tales (benchmarks/eval_performance.py --loto; F0.5, precision first); the
+    figures barely move over the grid (one or two gestures of 160).
         skip_titles: no gesture on a title or heading (a first line without final punctuation).
     """
 
     max_per_sentence: int = 2
-    long_sentence_words: int = 16
-    min_gap_words: int = 6
+    long_sentence_words: int = 12
+    min_gap_words: int = 4
     repeat_window: int = 3
     skip_titles: bool = True
 

@@ -52,7 +52,8 @@ def test_similarity_only_where_no_direct_match(lexicon, parser):
     text = "The girl sobbed and cried."
     paper = _tags(GestureMatcher(lexicon), parser, text)
     assert [t.method for t in paper] == ["label"]
-    both = _tags(GestureMatcher(lexicon, GestureConfig(similarity_only_without_direct=False)), parser, text)
+    both = _tags(GestureMatcher(lexicon, GestureConfig(t_sim=0.5, similarity_only_without_direct=False)), parser,
+                 text)
     assert sorted(t.method for t in both) == ["label", "similarity"]
 
 
@@ -104,7 +105,7 @@ def test_a_more_general_verb_does_not_trigger_a_specific_label(parser):
                                            "synset": "follow.v.01"}])
     text = "They went into the forest."  # go (travel.v.01) is the is-a parent of follow.v.01
     assert _tags(GestureMatcher(lexicon), parser, text) == []
-    tags = _tags(GestureMatcher(lexicon, GestureConfig(general_verbs=True)), parser, text)
+    tags = _tags(GestureMatcher(lexicon, GestureConfig(t_sim=0.5, general_verbs=True)), parser, text)
     assert [(t.gesture, t.score) for t in tags] == [("FollowGesture", 0.5)]
 
 
