@@ -244,6 +244,8 @@ class NarrobApp(App):
             self.run_turn(text)
 
     def on_narrob_app_turn_done(self, message: TurnDone) -> None:
+        if not self.is_running:  # closing: the widgets are gone, late messages are dropped
+            return
         view = message.view
         self.turns_shown += 1
         self._in_flight = max(self._in_flight - 1, 0)
@@ -269,6 +271,8 @@ class NarrobApp(App):
         self._show_status()
 
     def on_narrob_app_agent_said(self, message: AgentSaid) -> None:
+        if not self.is_running:  # closing: the widgets are gone, late messages are dropped
+            return
         event = message.event
         if getattr(event, "session", self.session) != self.session:
             return
@@ -327,6 +331,8 @@ class NarrobApp(App):
         self.query_one("#status", Static).update("\n".join(lines))
 
     def on_narrob_app_frame(self, message: Frame) -> None:
+        if not self.is_running:  # closing: the widgets are gone, late messages are dropped
+            return
         self.frames_shown += 1
         self.query_one(RobotView).show(message.frame, message.lines)
 

@@ -185,14 +185,45 @@ async def test_the_robot_panel_moves_during_a_gesture(tmp_path):
     async with app.run_test(size=(120, 40)) as pilot:
         await _settle(pilot, 1)
         view = app.query_one("#robot")
+        await _until(pilot, lambda: view.frame is not None, 60, "the first frame")
+        first, n1 = view.frame.copy(), app.frames_shown
         await pilot.press(*"show me the cry gesture", "enter")
-        await _until(pilot, lambda: app._agent is not None and app._agent.robot.time > 0.5, 30, "the gesture")
-        frames = []
-        for _ in range(2):
-            await _until(pilot, lambda: view.frame is not None)
-            frames.append((view.frame.copy(), app.frames_shown))
-            await pilot.pause(0.3)
-        (first, n1), (second, n2) = frames
-        assert n2 > n1, "new frames were drawn while the turn was still running"
-        assert np.abs(first.astype(int) - second.astype(int)).mean() > 0.1
+        # Polled with a deadline, not after a fixed pause (a loaded machine draws late): a
+        # newer, different picture is on screen while the gesture's turn is still running.
+        seen = []
+
+        def moved_or_done() -> bool:
+            if app.frames_shown > n1 and np.abs(view.frame.astype(int) - first.astype(int)).mean() > 0.1:
+                seen.append(app.turns_shown)
+            return bool(seen) or app.turns_shown >= 2
+
+        await _until(pilot, moved_or_done, 60, "the robot's picture to change")
+        assert seen and seen[0] < 2, "new frames were drawn while the turn was still running"
         await _settle(pilot, 2)
+
+
+async def test_frames_arriving_while_the_app_closes_are_dropped(tmp_path):
+    # The renderer's thread posts frames whenever the robot moves; quitting while it does
+    # (Ctrl+Q during a gesture) must not fail on a robot view already taken down.
+    import threading
+
+    app = _app(tmp_path, robot=False)
+    frame = np.zeros((8, 8, 3), np.uint8)
+    lines = image_to_lines(frame)
+    stop = threading.Event()
+
+    def flood():
+        for _ in range(20_000):  # a bounded burst; the app closes meanwhile
+            if stop.is_set():
+                break
+            app.post_message(NarrobApp.Frame(frame, lines))
+
+    sender = threading.Thread(target=flood, daemon=True)
+    try:
+        async with app.run_test(size=(120, 40)) as pilot:
+            await _settle(pilot, 1)
+            sender.start()  # and the app quits at once, frames still coming
+    finally:
+        stop.set()
+        sender.join(5)
+    assert not app.is_running and app.return_code in (0, None)
