@@ -571,6 +571,11 @@ class GestureMatcher:
         low = [t.lemma.lower() for t in tokens]
         if any(low[c] in ("out", "aloud") for c in kids[i]):
             return "verb.communication"
+        # "cried for joy", "cried for help": "for" a feeling or an act is what is called out
+        # ("cried for her mother" stays open: a person).
+        if any(low[c] == "for" and any(tokens[g].dep == "pobj" and _noun_lexname(low[g]) in ("noun.feeling", "noun.act")
+                                       for g in kids[c]) for c in kids[i]):
+            return "verb.communication"
         if any(tokens[c].dep in ("ccomp", "parataxis") and _quoted(sentence, c) for c in kids[i]):
             return "verb.communication"
         text = sentence.text

@@ -117,6 +117,12 @@ def test_two_gestures_in_a_long_sentence_one_in_a_short(library_annotator):
     ("They met a boy leading a donkey.", "FollowGesture"),
     ("The children looked so pretty in their new clothes.", "LookGesture"),
     ("When the prince heard this wise counsel, he set off at once.", "HearGesture"),
+    # "cried for" an act or a feeling is calling out; a gathering of people has no size the
+    # hands show; a relative clause on anyone at all tells what is generally so.
+    ("The drowning man cried for help.", "CryGesture"),
+    ("The children cried for joy when their father came home.", "CryGesture"),
+    ("A large crowd stood before the palace.", "BigGesture"),
+    ("Anyone who knocked at the gate was given bread.", "KnockGesture"),
 ])
 def test_kinds_of_false_positive_remove_the_gesture(library_annotator, text, gone):
     assert gone not in _all(library_annotator, text)
@@ -130,6 +136,10 @@ def test_kinds_of_false_positive_remove_the_gesture(library_annotator, text, gon
     ("The boy led the donkey to the market.", "FollowGesture"),
     ("The prince heard a knocking at the gate.", "HearGesture"),
     ("She began to weep, for she did not know the way.", "CryGesture"),
+    ("The girl cried for her mother all night.", "CryGesture"),
+    ("Gretel wept for joy.", "CryGesture"),
+    ("A large stone stood before the palace.", "BigGesture"),
+    ("The beggar who knocked at the gate was given bread.", "KnockGesture"),
 ])
 def test_the_same_words_in_the_scene_keep_the_gesture(library_annotator, text, kept):
     assert kept in _all(library_annotator, text)
