@@ -86,24 +86,52 @@ class Lexicon:
                 if content and heads.get(content[-1]) == 1 and kind != "Event":
                     aliases.add((content[-1],))
             self.entries.append(Entry(kind, label, story, gender, tuple(sorted(aliases, key=len, reverse=True))))
+        # Which entries each word sequence is an alias of: a sentence is looked up by its own
+        # word sequences instead of every alias being searched for in it (a turn asks twice).
+        self._by_alias: dict[tuple[str, ...], list[int]] = {}
+        self._always: list[int] = []  # entries with an empty alias (a label without words)
+        for index, entry in enumerate(self.entries):
+            for alias in entry.aliases:
+                if not alias:
+                    self._always.append(index)
+                elif index not in self._by_alias.setdefault(alias, []):
+                    self._by_alias[alias].append(index)
+        self._lengths = sorted({len(a) for a in self._by_alias})
+        self._cache: dict[tuple[str, tuple[str, ...] | None], tuple[tuple[int, Entry], ...]] = {}
 
     def mentions(self, text: str, kinds: Sequence[str] | None = None) -> list[tuple[int, Entry]]:
         """Entries ``text`` mentions, as (word position, entry), in the order said; a longer
         mention wins over the shorter ones inside it."""
+        key = (text, tuple(kinds) if kinds is not None else None)
+        cached = self._cache.get(key)
+        if cached is None:
+            cached = tuple(self._mentions(text, kinds))
+            if len(self._cache) >= 4096:  # a bound, not an LRU: turns repeat few texts
+                self._cache.clear()
+            self._cache[key] = cached
+        return list(cached)
+
+    def _mentions(self, text: str, kinds: Sequence[str] | None) -> list[tuple[int, Entry]]:
         words = _words(text)
+        # Every word sequence of the sentence that is some entry's alias, at its first position.
+        first: dict[tuple[str, ...], int] = {}
+        for n in self._lengths:
+            for i in range(len(words) - n + 1):
+                seq = tuple(words[i:i + n])
+                if seq in self._by_alias and seq not in first:
+                    first[seq] = i
+        first[()] = 0
+        candidates = set(self._always)
+        for seq in first:
+            candidates.update(self._by_alias.get(seq, ()))
         found: list[tuple[int, int, Entry]] = []
-        for e in self.entries:
+        for index in sorted(candidates):  # in the entries' order, as each is tried in turn
+            e = self.entries[index]
             if kinds is not None and e.kind not in kinds:
                 continue
-            for alias in e.aliases:
-                n = len(alias)
-                for i in range(len(words) - n + 1):
-                    if tuple(words[i:i + n]) == alias:
-                        found.append((i, n, e))
-                        break
-                else:
-                    continue
-                break
+            # An entry's longest alias the sentence says is the mention.
+            alias = next(a for a in e.aliases if a in first)
+            found.append((first[alias], len(alias), e))
         found.sort(key=lambda t: (t[0], -t[1]))
         out: list[tuple[int, Entry]] = []
         covered: set[int] = set()

@@ -15,6 +15,7 @@ and the stop button stops the session that pressed it.
 from __future__ import annotations
 
 import asyncio
+import gc
 import json
 import logging
 import threading
@@ -88,6 +89,15 @@ def _gesture_json(info) -> dict:
             "duration_s": info.duration_s, "frame_count": info.frame_count}
 
 
+def _settle_heap() -> None:
+    """Take what is built by now (the knowledge base, the spelling dictionary, the kernel's
+    pattern trees: objects that live as long as the process) out of the garbage collector's
+    full passes. A full pass over them takes 0.1-0.2 s, long enough to hold up every turn in
+    flight; after this it looks only at what was made since."""
+    gc.collect()
+    gc.freeze()
+
+
 def create_app(agent, config: ServiceConfig | None = None) -> FastAPI:
     """The service app over ``agent`` (an :class:`~narrob_agent.agent.Agent`).
 
@@ -103,6 +113,7 @@ def create_app(agent, config: ServiceConfig | None = None) -> FastAPI:
     @asynccontextmanager
     async def lifespan(app: FastAPI):
         loop = asyncio.get_running_loop()
+        _settle_heap()
         parts["runner"] = TurnRunner(agent, config)
         parts["hub"] = hub = EventHub(loop)
         parts["events"] = hub.attach(agent)

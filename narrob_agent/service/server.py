@@ -22,9 +22,11 @@ def _server(agent, config: ServiceConfig):
 
     app = create_app(agent, config)
     # No access log: a token given as ?token= would be written into it.
+    # No per-message compression: turns and events are a few hundred bytes and frames are
+    # JPEGs, so deflate would only cost CPU on both ends of every message.
     uv = uvicorn.Config(app, host=config.host, port=config.port, log_level="warning", access_log=False,
-                        ws_max_size=config.max_request_bytes, timeout_graceful_shutdown=GRACEFUL_S,
-                        lifespan="on", server_header=False)
+                        ws_max_size=config.max_request_bytes, ws_per_message_deflate=False,
+                        timeout_graceful_shutdown=GRACEFUL_S, lifespan="on", server_header=False)
     return uvicorn.Server(uv)
 
 
