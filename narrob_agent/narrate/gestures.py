@@ -500,6 +500,8 @@ class GestureMatcher:
         whatever clause the parser hangs it on ("they said no, they had found nothing")."""
         if tokens[i].pos == "INTJ" or tokens[i].dep == "discourse":
             return ""
+        if self._nobodys_infinitive(tokens, kids, lemmas, i):
+            return "generic: what a thing is like to see or hear"  # "a sight to behold"
         for k in self._clause(tokens, i):
             head = tokens[k].head
             if (tokens[k].dep in ("relcl", "acl:relcl") and 0 <= head < len(tokens)
@@ -521,6 +523,28 @@ class GestureMatcher:
                         tokens[c].dep in ("mark", "advmod") and lemmas[c] in _TIME_MARKS for c in kids[k]))):
                 return "past perfect: backstory"
         return ""
+
+    @staticmethod
+    def _nobodys_infinitive(tokens, kids, lemmas, i: int) -> bool:
+        """Whether ``i`` is an infinitive on the predicate of a thing ("the sea was terrible to
+        look at", "what was more capital to behold", "it was a sight to behold"): nobody in
+        the scene does it. "He was able to follow" has a person who would, and keeps it."""
+        if not any(tokens[c].dep == "aux" and lemmas[c] == "to" for c in kids[i]):
+            return False
+        pred = tokens[i].head
+        if not 0 <= pred < len(tokens) or tokens[pred].pos not in ("ADJ", "NOUN") or tokens[pred].dep not in (
+                "acomp", "attr"):
+            return False
+        copula = tokens[pred].head
+        if not 0 <= copula < len(tokens) or lemmas[copula] != "be":
+            return False
+        subj = next((c for c in kids[copula] if tokens[c].dep.startswith("nsubj")), None)
+        if subj is None:
+            return False
+        if tokens[subj].pos == "PRON":
+            return lemmas[subj] in ("it", "what", "this", "that", "which")
+        kind = _noun_lexname(lemmas[subj]) if tokens[subj].pos == "NOUN" else None
+        return kind is not None and kind not in _SENTIENT
 
     def _needs_a_sentient_subject(self, tag: GestureTag) -> bool:
         """Whether the label's verb sense is an experience of the body, senses, mind or

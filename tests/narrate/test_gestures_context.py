@@ -123,6 +123,9 @@ def test_two_gestures_in_a_long_sentence_one_in_a_short(library_annotator):
     ("The children cried for joy when their father came home.", "CryGesture"),
     ("A large crowd stood before the palace.", "BigGesture"),
     ("Anyone who knocked at the gate was given bread.", "KnockGesture"),
+    # An infinitive on the predicate of a thing: nobody in the scene looks.
+    ("The castle was a sight to behold.", "LookGesture"),
+    ("The sea was terrible to look at.", "LookGesture"),
 ])
 def test_kinds_of_false_positive_remove_the_gesture(library_annotator, text, gone):
     assert gone not in _all(library_annotator, text)
@@ -140,6 +143,7 @@ def test_kinds_of_false_positive_remove_the_gesture(library_annotator, text, gon
     ("Gretel wept for joy.", "CryGesture"),
     ("A large stone stood before the palace.", "BigGesture"),
     ("The beggar who knocked at the gate was given bread.", "KnockGesture"),
+    ("He was able to follow them.", "FollowGesture"),
 ])
 def test_the_same_words_in_the_scene_keep_the_gesture(library_annotator, text, kept):
     assert kept in _all(library_annotator, text)
