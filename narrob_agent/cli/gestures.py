@@ -35,6 +35,18 @@ def map_cmd(source_spec: str, output: str | None, mirror: bool, variant: str, fi
     from narrob_agent.gestures import GesturePipeline, SkeletonMapper, open_source
     from narrob_agent.gestures.pipeline import map_to_jsonl
 
+    if sys.platform.startswith("linux"):
+        # glibc gives every freed array over 32 MB back to the kernel, and the next one is
+        # faulted in again page by page: a third of this command's time on a long file.
+        # This process ends after the map, so freed memory is kept for reuse instead.
+        import ctypes
+
+        try:
+            libc = ctypes.CDLL(None)
+            libc.mallopt(-3, 1 << 30)   # M_MMAP_THRESHOLD: up to 1 GB from the heap
+            libc.mallopt(-1, 1 << 31)   # M_TRIM_THRESHOLD: keep freed heap memory
+        except (OSError, AttributeError):  # another C library: no such tuning, nothing lost
+            pass
     source = open_source(source_spec, keep_untracked=True)
     pipe = GesturePipeline(SkeletonMapper(variant, pepper_offsets=pepper_offsets), filter_k=1 if raw else filter_k,
                            spike_m=None if raw else 0.15, mirror=mirror, velocity_limits=not raw)

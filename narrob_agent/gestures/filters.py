@@ -354,8 +354,12 @@ class Limiter:
         target = np.clip(want, self.lower, self.upper)
         # The unlimited commands: a non-finite target holds the joint (at rest before any value).
         hold = self.rest if self._last is None else self._last
-        idx = np.maximum.accumulate(np.where(finite, np.arange(n)[:, None], -1), axis=0)
-        cmd = np.where(idx >= 0, target[np.maximum(idx, 0), np.arange(target.shape[1])], hold)
+        every = bool(finite.all())
+        if every:
+            cmd = target.copy()
+        else:
+            idx = np.maximum.accumulate(np.where(finite, np.arange(n)[:, None], -1), axis=0)
+            cmd = np.where(idx >= 0, target[np.maximum(idx, 0), np.arange(target.shape[1])], hold)
         dt = np.empty(n)
         dt[1:] = np.maximum(np.diff(times), 0.0)
         if self._last is None:
@@ -365,7 +369,16 @@ class Limiter:
         reach = self.max_speed * dt[:, None]
         # Frame 0 without a previous command is sent as it is (clamped to the joint limits).
         first = 1 if self._last is None else 0
-        rows = np.arange(first, n)
+        # The first round over every frame at once, on slices (the rounds after it are few rows).
+        last = self._last
+        prev = cmd[:-1] if last is None else np.concatenate([last[None], cmd[:-1]])
+        r = reach[first:]
+        new = np.clip(target[first:], prev - r, prev + r)
+        if not every:
+            new = np.where(finite[first:], new, prev)
+        rows = np.flatnonzero((new != cmd[first:]).any(-1)) + first + 1
+        cmd[first:] = new
+        rows = rows[rows < n]
         while len(rows):
             prev = cmd[rows - 1] if first else np.where((rows == 0)[:, None], self._last, cmd[rows - 1])
             r = reach[rows]

@@ -69,6 +69,51 @@ def _fixed_digits(values: np.ndarray) -> np.ndarray | None:
 
 #: "000" to "999" as ASCII codes, for writing decimals three digits at a time.
 _THREE = np.array([list(f"{i:03d}".encode()) for i in range(1000)], dtype=np.uint8)
+#: The same as little-endian integers (byte 0 the first digit), to be shifted into place.
+_THREE_WORD = np.array([int.from_bytes(f"{i:03d}".encode(), "little") for i in range(1000)], dtype=np.uint64)
+
+
+def _angle_words(angles: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """Angles below 10 in size written as a sign (n, m) ('-' or 0 for none) and the eight
+    characters ``d.dddddd`` in one little-endian integer each (n, m); None for anything else."""
+    micro = np.rint(angles * 1e6)
+    size = np.abs(micro)
+    if not (size < 1e7).all():   # also NaN
+        return None
+    mag = size.astype(np.int64)
+    whole = mag // 1_000_000
+    frac = mag - whole * 1_000_000
+    high = frac // 1000
+    word = (whole + ord("0")).astype(np.uint64) | np.uint64(ord(".") << 8)
+    word |= _THREE_WORD[high] << np.uint64(16)
+    word |= _THREE_WORD[frac - high * 1000] << np.uint64(40)
+    return np.where(micro < 0, np.uint8(ord("-")), np.uint8(0)), word
+
+
+def _rows_bytes(t_chars: np.ndarray, ok: np.ndarray, signs: np.ndarray, words: np.ndarray) -> bytes:
+    """The JSON lines from their parts: rows copied from one template line, the numbers
+    stored into their places, then the 0 bytes (no sign, the fifth letter of "true") taken out."""
+    n, width = t_chars.shape
+    template, places = bytearray(b'{"t_s": '), []
+    t_at = len(template)
+    template += bytes(width) + b', "tracked": '
+    flag_at = len(template)
+    template += bytes(5)
+    for key in _KEYS:
+        template += key.encode()
+        places.append(len(template))
+        template += bytes(9)
+    template += b"}\n"
+    size = len(template)
+    buffer = bytearray(template) * n
+    table = np.frombuffer(buffer, np.uint8).reshape(n, size)
+    table[:, t_at:t_at + width] = t_chars
+    table[:, flag_at:flag_at + 5] = np.where(ok[:, None], np.frombuffer(b"true\0", np.uint8),
+                                             np.frombuffer(b"false", np.uint8))
+    for j, at in enumerate(places):
+        table[:, at] = signs[:, j]
+        np.ndarray((n,), "<u8", buffer=buffer, offset=at + 1, strides=(size,))[:] = words[:, j]
+    return bytes(buffer).translate(None, b"\0")
 
 
 def commands_jsonl(times_s: np.ndarray, angles_rad: np.ndarray, tracked: np.ndarray) -> bytes:
@@ -80,7 +125,11 @@ def commands_jsonl(times_s: np.ndarray, angles_rad: np.ndarray, tracked: np.ndar
     n = len(times)
     if n == 0:
         return b""
-    t_chars, a_chars = _fixed_digits(times[:, None]), _fixed_digits(angles)
+    t_chars = _fixed_digits(times[:, None])
+    words = _angle_words(angles)   # the usual case: every angle below 10 in size
+    if t_chars is not None and words is not None:
+        return _rows_bytes(t_chars[:, 0], ok, *words)
+    a_chars = _fixed_digits(angles)
     if t_chars is None or a_chars is None:  # not expected (the pipeline's output is finite)
         import json
 
@@ -179,14 +228,18 @@ class GesturePipeline:
         if frames is not None:
             times_s, positions_m, quaternions, position_confidence, orientation_confidence = stack_frames(frames)
         self.reset()
-        positions_m = np.array(positions_m, dtype=float)
+        positions_m = np.asarray(positions_m, dtype=float)
         times_s = np.asarray(times_s, dtype=float)
         validity = part_valid(positions_m, position_confidence)
         usable = validity.all(-1) if self.despiker.spike_threshold is not None else np.zeros(len(positions_m), bool)
         if usable.any():  # only frames with every joint usable are despiked, as in streaming
             rows = np.flatnonzero(usable)
-            cleaned = self.despiker.clean_batch(times_s[rows], positions_m[rows][:, _MAPPED].reshape(len(rows), -1))
-            positions_m[rows[:, None], _MAPPED[None, :]] = cleaned.reshape(len(rows), -1, 3)
+            raw = positions_m[rows[:, None], _MAPPED[None, :]].reshape(len(rows), -1)
+            cleaned = self.despiker.clean_batch(times_s[rows], raw)
+            changed = np.flatnonzero((cleaned != raw).any(1))
+            if len(changed):  # a few frames: the caller's array is left as it was
+                positions_m = positions_m.copy()
+                positions_m[rows[changed][:, None], _MAPPED[None, :]] = cleaned[changed].reshape(len(changed), -1, 3)
         # Despiking replaces samples of fully usable frames by usable ones: validity stands.
         same = self.mapper.min_confidence == MIN_CONFIDENCE
         mapped = self.mapper.map_frames(positions_m, quaternions, position_confidence, orientation_confidence,
@@ -195,11 +248,16 @@ class GesturePipeline:
         for part, cols in enumerate(_PART_COLS):
             # Forward-fill each untracked part from its last tracked frame (the rest pose first).
             ok = mapped.valid[:, part]
+            if ok.all():
+                continue
             idx = np.maximum.accumulate(np.where(ok, np.arange(len(ok)), -1))
             held[:, cols] = np.where((idx >= 0)[:, None], mapped.angles_rad[np.maximum(idx, 0), cols], _REST[cols])
         anyone = mapped.valid.any(-1)
-        smooth = np.full_like(held, np.nan)            # nobody there: the limiter holds
-        smooth[anyone] = self.smoother.smooth(times_s[anyone], held[anyone])
+        if anyone.all():
+            smooth = self.smoother.smooth(times_s, held)
+        else:
+            smooth = np.full_like(held, np.nan)            # nobody there: the limiter holds
+            smooth[anyone] = self.smoother.smooth(times_s[anyone], held[anyone])
         if self.mirror:
             smooth = mirror_angles(smooth)
         return Commands(np.asarray(times_s, float), self.limiter.run(times_s, smooth), mapped.tracked)

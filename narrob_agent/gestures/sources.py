@@ -646,9 +646,9 @@ def _kinect_arrays(path: Path, sep: str | None, joints: int, index: np.ndarray):
     times = rows[:, 0].copy()
     pos = table[:, :, :3].copy()
     conf = _state_conf(table[:, :, 3]) if per == 4 else np.ones((n, 15))
-    quat = np.zeros((n, 15, 4))
-    quat[:, :, 0] = 1.0
-    return times, pos, quat, conf, np.zeros((n, 15))
+    # No orientations in these files: identity, confidence 0 (read-only views, not 100 MB of copies).
+    quat = np.broadcast_to(np.array([1.0, 0.0, 0.0, 0.0]), (n, 15, 4))
+    return times, pos, quat, conf, np.broadcast_to(0.0, (n, 15))
 
 
 def _columns(joints: int, index: np.ndarray, width: int) -> list[int] | None:
