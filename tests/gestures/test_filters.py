@@ -187,3 +187,21 @@ def test_batch_cleaning_equals_streaming_across_joined_takes_and_lasting_jumps()
         f.reset()
         stream = np.stack([f.clean(ti, yi) for ti, yi in zip(t, y)])
         assert np.array_equal(batch, stream) and spikes == f.spikes_ > 10
+
+
+def test_json_lines_of_the_word_writer_equal_the_character_writer(monkeypatch):
+    import json
+
+    from narrob_agent.gestures import pipeline
+
+    rng = np.random.default_rng(4)
+    times = np.sort(rng.uniform(0, 4000, 500))
+    angles = rng.uniform(-3.2, 3.2, (500, 12))
+    angles[0] = [-1e-7, 1e-7, -0.0, 0.0, 9.9999994, -9.9999994, 5e-7, -5e-7, 2.5e-7, 1.2345675, -np.pi, 0.1]
+    tracked = rng.random(500) < 0.8
+    fast = pipeline.commands_jsonl(times, angles, tracked)
+    monkeypatch.setattr(pipeline, "_angle_words", lambda a: None)
+    assert fast == pipeline.commands_jsonl(times, angles, tracked)
+    rows = [json.loads(line) for line in fast.decode().splitlines()]
+    assert [r["tracked"] for r in rows] == tracked.tolist() and list(rows[0])[2:] == list(RECORD_JOINTS)
+    assert np.allclose([[r[n] for n in RECORD_JOINTS] for r in rows], angles, atol=5e-7)
