@@ -10,17 +10,49 @@ playback), the records they write and read, and DTW distances between gestures.
 >>> commands = GesturePipeline().run(list(open_source("demo:wave")))   # doctest: +SKIP
 """
 
-from narrob_agent.gestures.commands import CommandConfig, CommandEvent, CommandRecognizer
-from narrob_agent.gestures.dtw import closest_gesture, dtw_distance, rank_gestures
-from narrob_agent.gestures.filters import Limiter, LineOfBestFit
-from narrob_agent.gestures.mapping import SkeletonMapper, mirror_angles
-from narrob_agent.gestures.modes import TPOSE, mimic, playback, pose, pose_distance
-from narrob_agent.gestures.pipeline import GesturePipeline
-from narrob_agent.gestures.records import (
-    Mode0Frame, Mode1Frame, Recording, load_recording, recording_from_json, recording_to_json, save_recording,
-)
-from narrob_agent.gestures.skeleton import NITE_JOINTS, SkeletonFrame
-from narrob_agent.gestures.sources import open_source
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from narrob_agent.gestures.commands import CommandConfig, CommandEvent, CommandRecognizer
+    from narrob_agent.gestures.dtw import closest_gesture, dtw_distance, rank_gestures
+    from narrob_agent.gestures.filters import Limiter, LineOfBestFit
+    from narrob_agent.gestures.mapping import SkeletonMapper, mirror_angles
+    from narrob_agent.gestures.modes import TPOSE, mimic, playback, pose, pose_distance
+    from narrob_agent.gestures.pipeline import GesturePipeline
+    from narrob_agent.gestures.records import (
+        Mode0Frame, Mode1Frame, Recording, load_recording, recording_from_json, recording_to_json, save_recording,
+    )
+    from narrob_agent.gestures.skeleton import NITE_JOINTS, SkeletonFrame
+    from narrob_agent.gestures.sources import open_source
+
+#: Where each public name lives. Modules load on first use, so ``narrob map`` (sources,
+#: pipeline) does not pay for the modes, the recognizer and DTW at start-up.
+_HOME = {
+    "CommandConfig": "commands", "CommandEvent": "commands", "CommandRecognizer": "commands",
+    "closest_gesture": "dtw", "dtw_distance": "dtw", "rank_gestures": "dtw",
+    "Limiter": "filters", "LineOfBestFit": "filters", "SkeletonMapper": "mapping", "mirror_angles": "mapping",
+    "TPOSE": "modes", "mimic": "modes", "playback": "modes", "pose": "modes", "pose_distance": "modes",
+    "GesturePipeline": "pipeline", "Mode0Frame": "records", "Mode1Frame": "records", "Recording": "records",
+    "load_recording": "records", "recording_from_json": "records", "recording_to_json": "records",
+    "save_recording": "records", "NITE_JOINTS": "skeleton", "SkeletonFrame": "skeleton", "open_source": "sources",
+}
+
+
+def __getattr__(name: str) -> Any:
+    home = _HOME.get(name)
+    if home is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{home}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_HOME))
+
 
 __all__ = [
     "open_source", "SkeletonFrame", "NITE_JOINTS", "SkeletonMapper", "LineOfBestFit", "Limiter",
