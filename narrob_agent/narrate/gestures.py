@@ -410,6 +410,12 @@ class GestureMatcher:
             return "a verb for a label that names a thing"  # "tore it" is no "tears"
         if tok.pos == "VERB" and self._needs_a_sentient_subject(tag) and self._inanimate_subject(tokens, kids, i):
             return "an experiencer verb without a sentient subject"  # "a soft voice cried"
+        sense = self._label_lexname(tag) if tok.pos == "VERB" and len(label_words) == 1 else None
+        if sense == "verb.contact" and self._a_blow(tokens, kids, lemmas, i):
+            return "a blow, not a knock"  # "knocked him down", "knocked over the jug"
+        if sense == "verb.motion" and any(tokens[c].dep in ("obj", "dobj") and tokens[c].pos == "NOUN"
+                                          and _abstract(lemmas[c]) for c in kids[i]):
+            return "an abstract object: no path"  # "led a merry life", "followed his advice"
         head = tok.head
         if tok.pos in ("NOUN", "PROPN") and 0 <= head < len(tokens) and lemmas[head] in ("like", "as"):
             return "simile"
@@ -546,6 +552,21 @@ class GestureMatcher:
         kind = _noun_lexname(lemmas[subj]) if tokens[subj].pos == "NOUN" else None
         return kind is not None and kind not in _SENTIENT
 
+    def _a_blow(self, tokens, kids, lemmas, i: int) -> bool:
+        """Whether a verb of contact strikes someone or something rather than raps at it: a
+        particle that makes a phrasal verb WordNet knows ("knock down", "knock over"), or a
+        person or animal as its direct object ("knocked the giant on the head")."""
+        wn = self.scorer.wn
+        for c in kids[i]:
+            if tokens[c].dep in ("compound:prt", "prt") and wn.synsets(f"{lemmas[i]}_{lemmas[c]}", "v"):
+                return True
+            if tokens[c].dep in ("obj", "dobj"):
+                if tokens[c].pos == "PRON" and lemmas[c] not in ("it", "this", "that"):
+                    return True
+                if tokens[c].pos in ("NOUN", "PROPN") and _noun_lexname(lemmas[c]) in ("noun.person", "noun.animal"):
+                    return True
+        return False
+
     def _needs_a_sentient_subject(self, tag: GestureTag) -> bool:
         """Whether the label's verb sense is an experience of the body, senses, mind or
         feelings that WordNet's verb frames give only to "Somebody" (cry.v.02: "Somebody
@@ -674,6 +695,17 @@ def _thing_lexname(lemma: str) -> str | None:
     return next((k for k in kinds if k != "noun.person"), kinds[0] if kinds else None)
 
 
+@functools.lru_cache(maxsize=4096)
+def _abstract(lemma: str) -> bool:
+    """Whether a noun's two most frequent WordNet senses are both abstract (a state, an idea,
+    words, an act): "life", "advice", "custom"; "path" (an act, an artifact) and "sound" (an
+    attribute) are not."""
+    from narrob_agent.wordnet import wordnet
+
+    kinds = [s.lexname() for s in wordnet().synsets(lemma, "n")[:2]]
+    return bool(kinds) and all(k in _ABSTRACT for k in kinds)
+
+
 def _graded_adjective(tokens, kids, k: int) -> bool:
     """Whether token ``k`` is an adjective the tagger took for an adverb, seen by a degree
     word on it and an adjective sense in WordNet ("looking so pretty", "looked very ill")."""
@@ -758,6 +790,9 @@ _CLAUSE_DEPS = frozenset({"root", "ROOT", "ccomp", "advcl", "conj", "parataxis",
                           "xcomp"})
 #: Noun kinds that are no act or event a gesture could show ("wonder" the feeling, not the act).
 _NOT_AN_ACT = frozenset({"noun.feeling", "noun.cognition", "noun.state", "noun.attribute", "noun.time"})
+#: Noun kinds with no place to go to: a verb of motion with such an object moves nowhere.
+_ABSTRACT = frozenset({"noun.state", "noun.cognition", "noun.communication", "noun.act", "noun.feeling",
+                       "noun.motive", "noun.time"})
 #: Degree words: what they grade is an adjective or adverb.
 _DEGREE = frozenset({"so", "very", "too", "quite", "rather", "most", "more", "less", "extremely", "really"})
 #: Pronouns of anyone at all: a relative clause on them says what is generally so.

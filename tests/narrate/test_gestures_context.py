@@ -126,6 +126,11 @@ def test_two_gestures_in_a_long_sentence_one_in_a_short(library_annotator):
     # An infinitive on the predicate of a thing: nobody in the scene looks.
     ("The castle was a sight to behold.", "LookGesture"),
     ("The sea was terrible to look at.", "LookGesture"),
+    # A verb of contact that strikes (a phrasal verb WordNet knows, a person struck) is no
+    # knock; a verb of motion with an abstract object goes nowhere.
+    ("The soldier knocked the giant on the head.", "KnockGesture"),
+    ("The wind knocked down the old fence.", "KnockGesture"),
+    ("They led a merry life together.", "FollowGesture"),
 ])
 def test_kinds_of_false_positive_remove_the_gesture(library_annotator, text, gone):
     assert gone not in _all(library_annotator, text)
@@ -144,6 +149,9 @@ def test_kinds_of_false_positive_remove_the_gesture(library_annotator, text, gon
     ("A large stone stood before the palace.", "BigGesture"),
     ("The beggar who knocked at the gate was given bread.", "KnockGesture"),
     ("He was able to follow them.", "FollowGesture"),
+    ("The prince knocked at the door three times.", "KnockGesture"),
+    ("The shepherd led the sheep into the valley.", "FollowGesture"),
+    ("He followed the sound until he came to a cave.", "FollowGesture"),
 ])
 def test_the_same_words_in_the_scene_keep_the_gesture(library_annotator, text, kept):
     assert kept in _all(library_annotator, text)
