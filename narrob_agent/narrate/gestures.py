@@ -411,6 +411,8 @@ class GestureMatcher:
         if tok.pos == "VERB" and self._needs_a_sentient_subject(tag) and self._inanimate_subject(tokens, kids, i):
             return "an experiencer verb without a sentient subject"  # "a soft voice cried"
         sense = self._label_lexname(tag) if tok.pos == "VERB" and len(label_words) == 1 else None
+        if sense == "verb.perception" and any(lemmas[c] == "like" and tokens[c].dep == "prep" for c in kids[i]):
+            return "resemblance, not perception"  # "he looked like a king"
         if sense == "verb.contact" and self._a_blow(tokens, kids, lemmas, i):
             return "a blow, not a knock"  # "knocked him down", "knocked over the jug"
         if sense == "verb.motion" and any(tokens[c].dep in ("obj", "dobj") and tokens[c].pos == "NOUN"

@@ -131,6 +131,8 @@ def test_two_gestures_in_a_long_sentence_one_in_a_short(library_annotator):
     ("The soldier knocked the giant on the head.", "KnockGesture"),
     ("The wind knocked down the old fence.", "KnockGesture"),
     ("They led a merry life together.", "FollowGesture"),
+    # A verb of perception with "like" says what something resembles.
+    ("He looked like a king in his new coat.", "LookGesture"),
 ])
 def test_kinds_of_false_positive_remove_the_gesture(library_annotator, text, gone):
     assert gone not in _all(library_annotator, text)
@@ -152,6 +154,7 @@ def test_kinds_of_false_positive_remove_the_gesture(library_annotator, text, gon
     ("The prince knocked at the door three times.", "KnockGesture"),
     ("The shepherd led the sheep into the valley.", "FollowGesture"),
     ("He followed the sound until he came to a cave.", "FollowGesture"),
+    ("He looked at the king in his new coat.", "LookGesture"),
 ])
 def test_the_same_words_in_the_scene_keep_the_gesture(library_annotator, text, kept):
     assert kept in _all(library_annotator, text)
