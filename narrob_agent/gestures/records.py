@@ -6,7 +6,9 @@ mode 1 the five distances of the user's pose from the shown one. Each frame carr
 absolute capture time to the microsecond, so a replay keeps the performer's timing.
 
 The file is one JSON object (``"format": "narrob-gesture"``, ``"version": 1``; the layout is
-in ``docs/mapping.md``). Files are written atomically (temporary file + ``os.replace``), so an
+in ``docs/mapping.md``). A mode-0 frame may also carry ``Legs`` (HipRoll, HipPitch, KneePitch):
+a designed gesture that bends the hip (the bow) keeps it in its recording; the frames of one
+recording all have it or none do, and a reader that knows only the arms and head skips it. Files are written atomically (temporary file + ``os.replace``), so an
 interrupted run leaves the previous file or the complete new one; a damaged file is refused
 with its name and the position of the fault. :func:`recording_to_json` and
 :func:`recording_from_json` give the exact text, so a caller (the ontology) can checksum
@@ -37,6 +39,9 @@ VERSION = 1
 GROUP_FIELDS: tuple[tuple[str, str], ...] = (("Left_Arm", "LeftArm"), ("Right_Arm", "RightArm"), ("Head", "Head"))
 #: The 12 joints of a mode-0 frame, in column order of :meth:`Recording.angles`.
 RECORD_JOINTS: tuple[str, ...] = GROUPS["LeftArm"] + GROUPS["RightArm"] + GROUPS["Head"]
+#: The optional leg joints of a mode-0 frame (field ``Legs``), after RECORD_JOINTS in
+#: :meth:`Recording.joint_angles`.
+LEG_JOINTS: tuple[str, ...] = GROUPS["Legs"]
 #: The five distances of a mode-1 frame, in the paper's field names.
 ERROR_FIELDS: tuple[str, ...] = ("Error_Left_Arm_Shoulder", "Error_Left_Arm_Elbow",
                                  "Error_Right_Arm_Shoulder", "Error_Right_Arm_Elbow", "Error_Head")
@@ -50,6 +55,7 @@ class Mode0Frame:
     left_arm: tuple[float, ...]   # 5 angles
     right_arm: tuple[float, ...]  # 5 angles
     head: tuple[float, ...]       # 2 angles
+    legs: tuple[float, ...] | None = None  # 3 angles (LEG_JOINTS), or None: the arms and head only
 
     def as_row(self) -> np.ndarray:
         """The 12 angles in :data:`RECORD_JOINTS` order."""
@@ -99,6 +105,23 @@ class Recording:
             if not isinstance(frame, want):
                 raise NarrobError(f"frame {i}: a mode-{self.mode} recording holds {want.__name__}, "
                                   f"not {type(frame).__name__}")
+        if len({getattr(f, "legs", None) is None for f in self.frames}) > 1:
+            raise NarrobError("the frames of a recording must all carry Legs or none")
+
+    @property
+    def joints(self) -> tuple[str, ...]:
+        """The joints of :meth:`joint_angles`: RECORD_JOINTS, and LEG_JOINTS where the frames carry them."""
+        if self.mode == 0 and self.frames and getattr(self.frames[0], "legs", None) is not None:
+            return RECORD_JOINTS + LEG_JOINTS
+        return RECORD_JOINTS
+
+    def joint_angles(self) -> np.ndarray:
+        """The (n, len(:attr:`joints`)) angles of a mode-0 recording: arms, head and any legs."""
+        arms = self.angles()
+        if len(self.joints) == len(RECORD_JOINTS):
+            return arms
+        legs = np.array([getattr(f, "legs", None) for f in self.frames], dtype=float)
+        return np.hstack([arms, legs])
 
     @property
     def frame_count(self) -> int:
@@ -141,29 +164,38 @@ class Recording:
         """A mode-0 recording from frame times (s) and angles.
 
         ``angles_by_joint_or_array`` is either an (n, 12) array in :data:`RECORD_JOINTS`
-        order or a mapping from NAOqi joint names (or group names ``LeftArm``/``RightArm``/
-        ``Head`` with (n, k) arrays) to per-frame angles; joints not given are 0 (as the
-        paper sets wrist yaw and head pitch). ``start`` is the capture time of frame 0.
+        order (or (n, 15) with :data:`LEG_JOINTS` after them) or a mapping from NAOqi joint
+        names (or group names ``LeftArm``/``RightArm``/``Head``/``Legs`` with (n, k) arrays)
+        to per-frame angles; joints not given are 0 (as the paper sets wrist yaw and head
+        pitch), the legs absent unless one of them is given. ``start`` is the capture time
+        of frame 0.
         """
         times = np.asarray(times_s, dtype=float).reshape(-1)
         n = len(times)
+        every = RECORD_JOINTS + LEG_JOINTS
         if isinstance(angles_by_joint_or_array, Mapping):
-            table = np.zeros((n, len(RECORD_JOINTS)))
+            table = np.zeros((n, len(every)))
+            legs = False
             for key, values in angles_by_joint_or_array.items():
                 arr = np.asarray(values, dtype=float)
-                if key in ("LeftArm", "RightArm", "Head"):
+                if key in ("LeftArm", "RightArm", "Head", "Legs"):
                     names = GROUPS[key]
                     arr = arr.reshape(n, len(names))
                     for j, name in enumerate(names):
-                        table[:, RECORD_JOINTS.index(name)] = arr[:, j]
-                elif key in RECORD_JOINTS:
-                    table[:, RECORD_JOINTS.index(key)] = np.broadcast_to(arr.reshape(-1), (n,))
+                        table[:, every.index(name)] = arr[:, j]
+                    legs = legs or key == "Legs"
+                elif key in every:
+                    table[:, every.index(key)] = np.broadcast_to(arr.reshape(-1), (n,))
+                    legs = legs or key in LEG_JOINTS
                 else:
-                    raise NarrobError(f"unknown joint {key!r} for a recording; known: {', '.join(RECORD_JOINTS)}")
+                    raise NarrobError(f"unknown joint {key!r} for a recording; known: {', '.join(every)}")
+            if not legs:
+                table = table[:, :len(RECORD_JOINTS)]
         else:
             table = np.asarray(angles_by_joint_or_array, dtype=float)
-            if table.shape != (n, len(RECORD_JOINTS)):
-                raise NarrobError(f"angles have shape {table.shape}, expected ({n}, {len(RECORD_JOINTS)})")
+            if table.ndim != 2 or table.shape[0] != n or table.shape[1] not in (len(RECORD_JOINTS), len(every)):
+                raise NarrobError(f"angles have shape {table.shape}, expected ({n}, {len(RECORD_JOINTS)}) "
+                                  f"or ({n}, {len(every)}) with the legs")
         if not np.all(np.isfinite(table)):
             bad = int(np.argwhere(~np.isfinite(table))[0, 0])
             raise NarrobError(f"frame {bad}: angles are not finite")
@@ -178,7 +210,8 @@ class Recording:
             Mode0Frame(abs_time=t0 + timedelta(seconds=float(t - base)),
                        left_arm=tuple(float(v) for v in row[0:5]),
                        right_arm=tuple(float(v) for v in row[5:10]),
-                       head=tuple(float(v) for v in row[10:12]))
+                       head=tuple(float(v) for v in row[10:12]),
+                       legs=tuple(float(v) for v in row[12:15]) if len(row) > 12 else None)
             for t, row in zip(times, table))
         return cls(frames=frames, mode=0, mirror=mirror, source=source, config=dict(config or {}))
 
@@ -190,8 +223,11 @@ class Recording:
 def _frame_to_obj(frame: Frame) -> dict:
     stamp = frame.abs_time.isoformat(timespec="microseconds")
     if isinstance(frame, Mode0Frame):
-        return {"AbsTime": stamp, "Left_Arm": list(frame.left_arm), "Right_Arm": list(frame.right_arm),
-                "Head": list(frame.head)}
+        out: dict = {"AbsTime": stamp, "Left_Arm": list(frame.left_arm), "Right_Arm": list(frame.right_arm),
+                     "Head": list(frame.head)}
+        if frame.legs is not None:
+            out["Legs"] = list(frame.legs)
+        return out
     return {"AbsTime": stamp, **{name: float(v) for name, v in zip(ERROR_FIELDS, frame.as_row())}}
 
 
@@ -199,7 +235,8 @@ def recording_to_json(rec: Recording) -> str:
     """The exact text :func:`save_recording` writes (one frame a line, for readable diffs)."""
     head = {
         "format": FORMAT, "version": VERSION, "mode": rec.mode, "mirror": bool(rec.mirror), "units": "rad",
-        "joint_order": {fld: list(GROUPS[group]) for fld, group in GROUP_FIELDS},
+        "joint_order": {fld: list(GROUPS[group]) for fld, group in GROUP_FIELDS
+                        + ((("Legs", "Legs"),) if len(rec.joints) > len(RECORD_JOINTS) else ())},
         "source": rec.source, "config": rec.config,
     }
     text = json.dumps(head, allow_nan=False, sort_keys=False)
@@ -243,7 +280,9 @@ def _parse_frame(name: str, obj: Any, index: int, mode: int) -> Frame:
         missing = [f for f, _ in GROUP_FIELDS if f not in obj]
         if missing:
             raise NarrobError(f"{name}: {where}: missing {', '.join(missing)}")
-        return Mode0Frame(stamp, *(_numbers(name, obj[f], f, len(GROUPS[g]), where) for f, g in GROUP_FIELDS))
+        legs = _numbers(name, obj["Legs"], "Legs", len(LEG_JOINTS), where) if "Legs" in obj else None
+        left, right, head = (_numbers(name, obj[f], f, len(GROUPS[g]), where) for f, g in GROUP_FIELDS)
+        return Mode0Frame(stamp, left, right, head, legs=legs)
     values = []
     for f in ERROR_FIELDS:
         if f not in obj:
@@ -286,7 +325,7 @@ def recording_from_json(text: str, name: str = "<recording>") -> Recording:
         if order is not None and not isinstance(order, dict):
             raise NarrobError(f"{name}: joint_order is not a JSON object")
         if order is not None:
-            for fld, group in GROUP_FIELDS:
+            for fld, group in GROUP_FIELDS + (("Legs", "Legs"),):
                 if fld in order and (not isinstance(order[fld], list) or order[fld] != list(GROUPS[group])):
                     raise NarrobError(f"{name}: joint_order {fld} is {order[fld]}, expected {list(GROUPS[group])}")
         mirror = bool(data.get("mirror", False))
@@ -305,6 +344,9 @@ def recording_from_json(text: str, name: str = "<recording>") -> Recording:
         first = frames_obj[0] if frames_obj else {}
         mode = 1 if isinstance(first, dict) and ERROR_FIELDS[0] in first else 0
     frames = tuple(_parse_frame(name, obj, i, mode) for i, obj in enumerate(frames_obj))
+    for i, frame in enumerate(frames):
+        if (getattr(frame, "legs", None) is None) != (getattr(frames[0], "legs", None) is None):
+            raise NarrobError(f"{name}: frame {i}: Legs in some frames and not in others")
     for i in range(1, len(frames)):
         if (frames[i].abs_time.utcoffset() is None) != (frames[0].abs_time.utcoffset() is None):
             raise NarrobError(f"{name}: frame {i}: AbsTime {frames[i].abs_time.isoformat()} mixes times with "

@@ -61,7 +61,6 @@ def kb_animations(kb_dir: str | Path | None) -> Callable[[str], Animation | None
             return None
         with lock:
             if gesture not in cache:
-                from narrob_agent.gestures.records import RECORD_JOINTS
                 from narrob_agent.ontology import open_kb
 
                 if "kb" not in state:
@@ -73,7 +72,8 @@ def kb_animations(kb_dir: str | Path | None) -> Callable[[str], Animation | None
                     cache[gesture] = None
                 else:
                     times = rec.times_s
-                    cache[gesture] = Animation(RECORD_JOINTS, times - times[0] + 1e-3, rec.angles())
+                    # Every joint the recording carries: the arms, the head, and the bow's hip.
+                    cache[gesture] = Animation(rec.joints, times - times[0] + 1e-3, rec.joint_angles())
             return cache[gesture]
 
     return lookup

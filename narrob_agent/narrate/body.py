@@ -5,8 +5,8 @@ Vilhjálmsson and Bickmore, 2001) places from the text: the robot breathes and s
 all the time (hip and knee, as Pepper balances on them); while it speaks it leans towards the
 listener, holds its forearms a little up, strikes a beat with one hand on each word that is
 new to the story or stressed, nods at the end of each phrase, and looks away at the start of
-an utterance and back at the listener at its end. The posture that belongs to a gesture but
-that a recording (arms and head) cannot carry is here too: the bow bends the hip.
+an utterance and back at the listener at its end. A gesture's own posture (the bow's hip) is
+in its recording, not here: the player adds it on top of this layer.
 
 :func:`plan` reads a :class:`~narrob_agent.narrate.sequencer.Timeline` once (a pure function:
 the same story always moves the same way); :meth:`BodyPlan.offsets` gives the joint offsets
@@ -19,13 +19,12 @@ from __future__ import annotations
 import bisect
 import math
 import re
-from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from narrob_agent.errors import NarrobError
-from narrob_agent.narrate.sequencer import ExpressionCue, GestureCue, SpeechCue, Timeline
+from narrob_agent.narrate.sequencer import ExpressionCue, SpeechCue, Timeline
 from narrob_agent.robot.joints import JOINT_NAMES
 
 _J = {name: i for i, name in enumerate(JOINT_NAMES)}
@@ -39,16 +38,6 @@ without over under up down out off about after before again all am are be been b
 doing had has have having he her hers herself him himself his i is it its itself me my myself no nor not now
 our ours she should than that their theirs them themselves there these they this those too very was we were
 what when where which while who whom why will would you your yours yourself said says say one once upon""".split())  # noqa: SIM905
-
-#: The leg posture that goes with a gesture (its recording has none): joint -> angle offset
-#: at the gesture's hold, reached with a smooth bell over the gesture.
-POSTURES = {
-    "BowGesture": {"HipPitch": -0.5, "KneePitch": 0.12},
-    "CryGesture": {"HipPitch": -0.12},
-    "SmallGesture": {"HipPitch": -0.15},
-    "LookGesture": {"HipRoll": 0.06},
-    "CheerGesture": {"HipPitch": 0.08},
-}
 
 
 @dataclass(frozen=True)
@@ -78,7 +67,6 @@ class BodyConfig:
     nod_s: float = 0.55
     gaze: float = 0.22
     speaking_arms: float = 0.18
-    postures: dict[str, dict[str, float]] = field(default_factory=lambda: dict(POSTURES))
 
     def __post_init__(self) -> None:
         for name in ("breath", "sway", "lean", "beat", "nod", "gaze", "speaking_arms"):
@@ -160,8 +148,6 @@ class BodyPlan:
         self._gazes = gazes
         self._gaze_starts = [g[0] for g in gazes]
         self._utterance_starts = [u.start for u in self.utterances]
-        self.gestures = list(timeline.of(GestureCue))
-        self._gesture_starts = [g.start_s for g in self.gestures]
 
     def speaking(self, t: float) -> float:
         """How much the robot is speaking at ``t`` (0 to 1, eased in and out over 0.3 s)."""
@@ -231,15 +217,6 @@ class BodyPlan:
                 g = _ease((t - start) / 0.5) * (1.0 - _ease((t - end) / 0.8))
                 out[_J["HeadYaw"]] += away * g * (0.4 + 0.6 * free)
                 out[_J["HeadPitch"]] -= 0.15 * abs(away) * g
-        # The posture that goes with a gesture (the bow's hip).
-        k = bisect.bisect_right(self._gesture_starts, t) - 1
-        for cue in self.gestures[max(k - 1, 0):k + 1]:
-            posture = c.postures.get(cue.gesture)
-            if posture and cue.start_s <= t < cue.start_s + cue.duration_s:
-                x = (t - cue.start_s) / cue.duration_s
-                bell = _ease(x / 0.3) * _ease((1.0 - x) / 0.3)
-                for joint, angle in posture.items():
-                    out[_J[joint]] += angle * bell
         return out
 
 
@@ -258,13 +235,4 @@ def blink(t: float, period_s: float = 4.2, length_s: float = 0.14) -> float:
     return float(_bump(x)) if 0.0 <= x <= 1.0 else 0.0
 
 
-__all__ = ["ENERGY", "POSTURES", "BodyConfig", "BodyPlan", "blink", "plan"]
-
-
-def _check(names: Sequence[str]) -> None:  # pragma: no cover - a guard for edits of POSTURES
-    for name in names:
-        if name not in _J:
-            raise NarrobError(f"unknown joint {name!r} in a posture")
-
-
-_check([j for p in POSTURES.values() for j in p])
+__all__ = ["ENERGY", "BodyConfig", "BodyPlan", "blink", "plan"]

@@ -9,8 +9,12 @@ the rest pose; the mood's head pitch (:class:`~narrob_agent.narrate.expression.F
 the body language (:mod:`narrob_agent.narrate.body`: breathing, sway, leaning in, beats,
 nods, gaze, a gesture's posture); the gesture, which takes the arms and most of the head.
 The result is clamped to the joint limits and moves each joint by at most 90 % of its
-velocity limit per frame, so no command is ever out of range or over speed, whatever the
-layers add up to. :func:`perform` runs a whole timeline frame by frame.
+velocity limit per second of the robot's own time (the story clock may run slower or faster
+than the robot's when it follows a live voice), and by no more than the robot's own speed cap
+allows (a NAOqi robot's ``max_speed``), so every command is in range and one the robot can
+follow, whatever the layers add up to. A gesture's recording moves the joints it carries
+(arms and head, and the hip and knee where it has them: the bow); the legs' part is added to
+the breathing and sway. :func:`perform` runs a whole timeline frame by frame.
 """
 
 from __future__ import annotations
@@ -26,6 +30,8 @@ from narrob_agent.narrate.body import BodyConfig, BodyPlan, blink
 from narrob_agent.narrate.expression import Face, express
 from narrob_agent.narrate.sequencer import ExpressionCue, GestureCue, Timeline
 from narrob_agent.robot.joints import GROUPS, JOINT_NAMES, LOWER, MAX_SPEED, REST_POSE, UPPER
+
+_LEGS = [JOINT_NAMES.index(n) for n in GROUPS["Legs"]]
 
 _ARMS = GROUPS["LeftArm"] + GROUPS["RightArm"]
 _REST = np.array([REST_POSE[n] for n in JOINT_NAMES])
@@ -55,6 +61,16 @@ def _ease(x: float) -> float:
     return x * x * (3 - 2 * x)
 
 
+def speed_share(robot) -> float:
+    """The share of each joint's velocity limit a frame may use on ``robot``: 90 %, or less
+    where the robot caps its motion (``max_speed``, a fraction of the top speeds), so the
+    robot reaches every command within its frame instead of lagging behind it."""
+    cap = getattr(robot, "max_speed", None)
+    if isinstance(cap, (int, float)) and not isinstance(cap, bool) and math.isfinite(cap) and 0.0 < cap < 1.0:
+        return min(SPEED_SHARE, 0.95 * float(cap))
+    return SPEED_SHARE
+
+
 def frame_count(timeline: Timeline, fps: float) -> int:
     """How many frames of 1/``fps`` s a whole timeline takes, the settling included."""
     return math.ceil((timeline.duration_s + SETTLE_S) * fps)
@@ -70,16 +86,21 @@ class Performance:
     """
 
     def __init__(self, timeline: Timeline, recordings: Mapping[str, object], body: BodyConfig | None = None):
-        from narrob_agent.gestures.records import RECORD_JOINTS
-
         self.timeline = timeline
-        self._columns = np.array([JOINT_NAMES.index(n) for n in RECORD_JOINTS])
         self.gestures: list[tuple[GestureCue, np.ndarray, np.ndarray]] = []
+        #: Per gesture: the JOINT_NAMES columns its recording carries.
+        self._columns: dict[int, np.ndarray] = {}
+        self._legs: dict[int, list[tuple[int, int]]] = {}  # (JOINT_NAMES column, recording column)
         for cue in timeline.of(GestureCue):
             rec = recordings.get(cue.gesture)
             if rec is None:
                 raise NarrobError(f"no recording for gesture {cue.gesture} (sentence {cue.sentence})")
-            self.gestures.append((cue, rec.times_s, rec.angles()))  # type: ignore[attr-defined]
+            joints = tuple(getattr(rec, "joints", ())) or _record_joints()
+            angles = rec.joint_angles() if hasattr(rec, "joint_angles") else rec.angles()  # type: ignore[attr-defined]
+            columns = np.array([JOINT_NAMES.index(n) for n in joints])
+            self._columns[len(self.gestures)] = columns
+            self._legs[len(self.gestures)] = [(j, int(np.flatnonzero(columns == j)[0])) for j in _LEGS if j in columns]
+            self.gestures.append((cue, rec.times_s, angles))  # type: ignore[attr-defined]
         self._gesture_starts = [g[0].start_s for g in self.gestures]
         self.expressions: list[ExpressionCue] = list(timeline.of(ExpressionCue))
         self._expression_starts = [c.start_s for c in self.expressions]
@@ -105,11 +126,15 @@ class Performance:
 
     def gesture_at(self, t: float) -> tuple[GestureCue, np.ndarray, np.ndarray] | None:
         """The gesture being performed at ``t`` (the latest started, when one runs into the next)."""
+        k = self._gesture_index(t)
+        return self.gestures[k] if k is not None else None
+
+    def _gesture_index(self, t: float) -> int | None:
         k = bisect.bisect_right(self._gesture_starts, t) - 1
         while k >= 0:
             g = self.gestures[k]
             if g[0].start_s <= t < g[0].start_s + g[0].duration_s:
-                return g
+                return k
             if g[0].start_s + 5.0 < t:
                 break
             k -= 1
@@ -122,7 +147,8 @@ class Performance:
         emotion, weight = (cue.emotion, cue.weight) if cue is not None else ("neutral", 0.0)
         pose = _REST.copy()
         pose[_HEAD[1]] = self.face.head_pitch  # the mood holds the head (level when neutral)
-        active = self.gesture_at(t)
+        index = self._gesture_index(t)
+        active = self.gestures[index] if index is not None else None
         presence = 0.0
         if active is not None:
             gesture, times, angles = active
@@ -136,28 +162,44 @@ class Performance:
             gesture, times, angles = active
             local = t - gesture.start_s
             shown = _pose_at(times, angles, local * gesture.speed)
+            columns = self._columns[index]  # type: ignore[index]
             g = pose.copy()
-            g[self._columns] = shown
+            g[columns] = shown
+            # The legs keep breathing and swaying under a gesture that bends them: its part
+            # is how far it moves them from rest.
+            for j, c in self._legs[index]:  # type: ignore[index]
+                g[j] = pose[j] + shown[c] - _REST[j]
             # The gesture owns its joints; the head keeps a little of the body's gaze and nods.
             g[_HEAD] += 0.35 * offsets[_HEAD]
             g[_HEAD[1]] += self.face.head_pitch * 0.3
             pose = pose + (g - pose) * presence
         return pose, emotion, weight
 
-    def frame(self, robot, t: float) -> None:
-        """Aim the robot for story time ``t``: every layer, within the joints' limits and speeds."""
+    def frame(self, robot, t: float, elapsed_s: float | None = None) -> None:
+        """Aim the robot for story time ``t``: every layer, within the joints' limits and speeds.
+
+        ``elapsed_s`` is the robot's time since the previous frame (by default the story
+        time's: the two are one clock unless the story runs slower or faster than the robot)."""
         cue = self.expression_at(t)
         emotion, weight = (cue.emotion, cue.weight) if cue is not None else ("neutral", 0.0)
         self.face.update(robot, emotion, weight, t, speaking=self.body.speaking(t), blink=blink(t))
         pose, _emotion, _weight = self.targets(t)
         pose = np.clip(pose, LOWER, UPPER)
-        if self._last is not None and self._last_t is not None and t > self._last_t:
-            step = MAX_SPEED * SPEED_SHARE * (t - self._last_t)
-            pose = self._last + np.clip(pose - self._last, -step, step)
-        elif self._last is not None and self._last_t is not None:
-            pose = self._last  # the same instant again (a paused clock): hold
+        if self._last is not None and self._last_t is not None:
+            dt = (t - self._last_t) if elapsed_s is None else elapsed_s
+            if dt > 0:
+                step = MAX_SPEED * speed_share(robot) * dt
+                pose = self._last + np.clip(pose - self._last, -step, step)
+            else:
+                pose = self._last  # the same instant again (a paused clock): hold
         self._last, self._last_t = pose, t
         robot.set_targets(JOINT_NAMES, pose.tolist())
+
+
+def _record_joints() -> tuple[str, ...]:
+    from narrob_agent.gestures.records import RECORD_JOINTS
+
+    return RECORD_JOINTS
 
 
 def rest(robot) -> None:

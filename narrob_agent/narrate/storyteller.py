@@ -23,6 +23,7 @@ import math
 import os
 import shutil
 import subprocess
+import tempfile
 import threading
 import time as _time
 from collections.abc import Callable, Mapping, Sequence
@@ -50,6 +51,11 @@ SPEED_RANGE = (0.5, 2.0)
 REST_TIMEOUT_S = 1.5
 #: A joint moving less than this (rad) in one frame counts as still.
 STILL_RAD = 2e-4
+#: The story clock's pace while the voice is still saying an utterance whose time is up (it
+#: stops at the next utterance's start), and the most it speeds up to catch up with a voice
+#: that said it sooner: the body keeps moving, the gestures stay with the words.
+VOICE_LATE_PACE = 0.25
+CATCH_UP_PACE = 3.0
 
 STATES = ("idle", "telling", "paused", "stopped", "finished")
 
@@ -91,7 +97,13 @@ class StoryEvent:
 # -- the voice ----------------------------------------------------------------------------------
 class Voice(Protocol):
     """What the storyteller needs of a voice. ``speak`` returns when the sentence is said or
-    :meth:`stop` was called (from another thread)."""
+    :meth:`stop` was called (from another thread).
+
+    A voice may also have ``measure(cues) -> list[float] | None``: how long it will take to
+    say each :class:`SpeechCue` (one number per cue), asked before a story is laid out, so
+    the gestures are fitted to the voice's own timing rather than to an estimate
+    (:class:`EspeakVoice` synthesises the audio then and plays it later; a NAOqi robot's voice
+    times the words as NAOqi does)."""
 
     available: bool
 
@@ -120,7 +132,14 @@ def sound_servers() -> set[str]:
 
 
 class EspeakVoice:
-    """espeak-ng's speech, played live by ``player`` (a command reading WAV on stdin)."""
+    """espeak-ng's speech, played live by ``player`` (a command reading WAV on stdin).
+
+    :meth:`measure` synthesises a story's utterances before it is told (each in its cue's
+    voice: the narrator's, or a character's for quoted speech) and returns their lengths;
+    :meth:`speak` then plays the prepared audio, so what is heard lasts exactly as long as
+    the timeline was laid out for. Anything not prepared (a story sped up) is synthesised
+    as it is said, in ``voice``.
+    """
 
     def __init__(self, player: Sequence[str], voice: str = "en"):
         self.exe = shutil.which("espeak-ng")
@@ -130,30 +149,61 @@ class EspeakVoice:
         self._procs: list[subprocess.Popen] = []
         self._lock = threading.Lock()
         self._stopped = threading.Event()
+        self._prepared: dict[tuple[str, int, int], Path] = {}
+        self._folder: tempfile.TemporaryDirectory | None = None
+
+    @staticmethod
+    def _key(text: str, rate_wpm: float, pitch: float) -> tuple[str, int, int]:
+        return (" ".join(text.split()), max(80, min(450, round(rate_wpm))), max(0, min(99, round(pitch))))
+
+    def measure(self, cues: Sequence[SpeechCue], words_per_minute: float = 150.0) -> list[float] | None:
+        """Synthesise every cue now (kept until the next story); the seconds each lasts."""
+        if not self.available:
+            return None
+        from narrob_agent.narrate import voice as speech
+
+        folder = tempfile.TemporaryDirectory(prefix="narrob-voice-")
+        wavs = speech.synthesise_cues(cues, Path(folder.name))
+        with self._lock:
+            old, self._folder = self._folder, folder
+            self._prepared = {self._key(c.text, words_per_minute * c.rate / 100.0, speech.espeak_pitch(c.pitch)): w
+                              for c, w in zip(cues, wavs)}
+        if old is not None:
+            old.cleanup()
+        return [speech.wav_seconds(w) for w in wavs]
 
     def speak(self, text: str, rate_wpm: float, pitch: float) -> None:
         if not self.available or not text.strip():
             return
         self._stopped.clear()
-        speed = str(max(80, min(450, round(rate_wpm))))
-        level = str(max(0, min(99, round(pitch))))
-        # The text goes on standard input: never as an argument espeak-ng could read as an option.
+        key = self._key(text, rate_wpm, pitch)
         with self._lock:
-            synth = subprocess.Popen([str(self.exe), "-v", self.voice, "-s", speed, "-p", level, "--stdout"],
-                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
-            play = subprocess.Popen(self.player, stdin=synth.stdout, stdout=subprocess.DEVNULL,
-                                    stderr=subprocess.DEVNULL)
-            synth.stdout.close()  # type: ignore[union-attr]  # the player owns the pipe now
-            self._procs = [synth, play]
-        try:
-            synth.stdin.write(text.encode("utf-8"))  # type: ignore[union-attr]
-            synth.stdin.close()  # type: ignore[union-attr]
-        except OSError:
-            pass
+            wav = self._prepared.get(key)
+            if wav is not None and wav.exists():
+                with open(wav, "rb") as audio:
+                    play = subprocess.Popen(self.player, stdin=audio, stdout=subprocess.DEVNULL,
+                                            stderr=subprocess.DEVNULL)
+                self._procs = [play]
+                synth = None
+            else:
+                # The text goes on standard input: never as an argument espeak-ng could read as an option.
+                synth = subprocess.Popen([str(self.exe), "-v", self.voice, "-s", str(key[1]), "-p", str(key[2]),
+                                          "--stdout"], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                         stderr=subprocess.DEVNULL)
+                play = subprocess.Popen(self.player, stdin=synth.stdout, stdout=subprocess.DEVNULL,
+                                        stderr=subprocess.DEVNULL)
+                synth.stdout.close()  # type: ignore[union-attr]  # the player owns the pipe now
+                self._procs = [synth, play]
+        if synth is not None:
+            try:
+                synth.stdin.write(text.encode("utf-8"))  # type: ignore[union-attr]
+                synth.stdin.close()  # type: ignore[union-attr]
+            except OSError:
+                pass
         while play.poll() is None and not self._stopped.wait(0.02):
             pass
         self.stop() if self._stopped.is_set() else None
-        for proc in (synth, play):
+        for proc in [p for p in (synth, play) if p is not None]:
             try:
                 proc.wait(timeout=2)
             except subprocess.TimeoutExpired:
@@ -416,12 +466,16 @@ class Storyteller:
         """Annotate (unless ``annotations`` are given), sequence and load the recordings.
 
         A gesture whose recording cannot be loaded is left out (logged) and the story laid
-        out again without it, so one broken file does not silence a story.
+        out again without it, so one broken file does not silence a story. Without
+        ``speech_durations``, a voice that can say how long it takes (``measure``) is asked,
+        so the timeline follows the voice that will be heard.
         """
         if annotations is None:
             story, annotations = self.annotate(story)
         else:
             story = self.story(story)
+        if speech_durations is None:
+            speech_durations = self._voice_durations(annotations)
         source = _Recordings(self.recordings)
         durations = source.durations()
         while True:
@@ -437,6 +491,20 @@ class Storyteller:
             if broken is None:
                 return PreparedStory(story.title, tuple(annotations), timeline, loaded)
             durations.pop(broken, None)
+
+    def _voice_durations(self, annotations: Sequence) -> list[float] | None:
+        measure = getattr(self.voice, "measure", None)
+        if not callable(measure):
+            return None
+        cues = sequence(annotations, {}, self.config).of(SpeechCue)
+        try:
+            seconds = measure(cues)
+        except Exception:  # a voice that cannot measure still speaks: the clock follows it then
+            log.warning("the voice could not time the story; estimating", exc_info=True)
+            return None
+        if seconds is None or len(seconds) != len(cues) or not all(math.isfinite(x) and x >= 0 for x in seconds):
+            return None
+        return [float(x) for x in seconds]
 
     # -- telling --------------------------------------------------------------------------------
     def tell(self, story) -> None:
@@ -609,14 +677,33 @@ class Storyteller:
         current = -1           # position (0-based) of the sentence being told
         words: list[tuple[float, str, tuple[int, int]]] = []
         active: set[tuple[str, float]] = set()
-        voice_busy = threading.Event()
+        # The utterance the voice is saying (its cue, set while it speaks): the clock follows it.
+        speaking: tuple[SpeechCue, threading.Event] | None = None
+
+        def busy() -> bool:
+            return speaking is not None and speaking[1].is_set()
+
+        def pace(t: float) -> float:
+            """How fast the story clock runs next frame: the gestures are re-timed to the
+            voice. A voice still speaking past its utterance's end slows the clock (it stops
+            at the next utterance); a voice done early makes the clock catch up to the end
+            of its utterance, so the robot does not go on gesturing in silence."""
+            if speaking is None or self.voice is None:
+                return 1.0
+            cue, running = speaking
+            end = cue.start_s + cue.duration_s
+            if running.is_set():
+                return VOICE_LATE_PACE if t >= end else 1.0
+            if t < end - 1e-6:
+                return max(1.0, min(CATCH_UP_PACE, (end - t) * fps / self._speed))
+            return 1.0
 
         def position_at(t: float) -> int:
             import bisect
             return max(bisect.bisect_right(starts, t) - 1, 0)
 
         def start_sentence(pos: int, t: float) -> None:
-            nonlocal words
+            nonlocal words, speaking
             index = indexes[pos]
             cue = speech.get(index)
             mood = moods.get(index)
@@ -625,10 +712,12 @@ class Storyteller:
                                   mood=mood.emotion if mood else "", weight=float(mood.weight) if mood else 0.0))
             words = _word_times(cue) if cue is not None else []
             if self.voice is not None and cue is not None:
-                voice_busy.set()
+                running = threading.Event()  # one per utterance: a stopped one cannot clear the next's
+                running.set()
+                speaking = (cue, running)
                 wpm = self.config.words_per_minute * cue.rate / 100.0 * self._speed
                 pitch = 50.0 * cue.pitch / 100.0
-                threading.Thread(target=self._speak, args=(text, wpm, pitch, voice_busy), daemon=True,
+                threading.Thread(target=self._speak, args=(text, wpm, pitch, running), daemon=True,
                                  name="narrob-voice").start()
 
         def end_gestures(t: float, keep: set) -> None:
@@ -642,6 +731,7 @@ class Storyteller:
             while command is not None:
                 name, value = command
                 t = base_t + (k - base_k) * self._speed / fps
+                speaking = None if name != "speed" else speaking
                 if name == "stop":
                     self._stop_voice()
                     end_gestures(t, set())
@@ -690,7 +780,7 @@ class Storyteller:
                 break
             pos = position_at(t) if t < timeline.duration_s else len(starts) - 1
             if pos != current and t < timeline.duration_s:
-                if pos > current >= 0 and voice_busy.is_set() and indexes[pos] in speech:
+                if pos > current >= 0 and busy() and indexes[pos] in speech:
                     # ^wait: the next sentence waits for the voice to finish this one.
                     base_t, base_k = min(t, starts[pos] - 1e-6), k
                     t = base_t
@@ -711,14 +801,17 @@ class Storyteller:
                 self._emit(StoryEvent("gesture_started", title, now(), index=indexes[current], total=total,
                                       gesture=key[0]))
             if robot is not None:
-                with robot.lock:
-                    performance.frame(robot.robot, t)
+                with robot.lock:  # the robot steps 1/fps a frame, whatever pace the story clock has
+                    performance.frame(robot.robot, t, 1.0 / fps)
             self._step(1.0 / fps)
             if self.on_frame is not None:
                 self.on_frame(t)
             k += 1
+            rate = pace(t)
+            if rate != 1.0:  # rebased each frame while it differs; at 1 the clock runs on from its base
+                base_t, base_k = t + rate * self._speed / fps, k
         end_gestures(end_s, set())
-        while voice_busy.is_set() and self.state == "telling" and not self._commands:
+        while busy() and self.state == "telling" and not self._commands:
             _time.sleep(0.02)  # the last sentence's voice
         self._set_state("finished")
         last = moods.get(indexes[-1]) if indexes else None

@@ -11,9 +11,9 @@ segment too short for its joints' speed limits is stretched so no joint moves fa
 ``recordings/``) into ``folder``; ``scripts/make_gesture_library.py`` calls it for
 ``kb/owl/``. Output is reproducible: fixed times, fixed evaluators, fixed order.
 
-Recordings hold the arms and the head only (the record format's groups); a design may also
-move the hip and knee (the bow), which its key poses in the knowledge base keep and
-``narrate/body.py`` performs as the posture that goes with the gesture.
+Recordings hold the arms and the head, and the hip and knee of a design that moves them (the
+bow bends from the hip, a small gesture crouches a little): the record format's optional
+``Legs``, which the player and the NAOqi simulator's animations move like any other joint.
 """
 
 from __future__ import annotations
@@ -105,7 +105,7 @@ DESIGNS: tuple[Design, ...] = (
            "Right hand cupped behind the right ear, the head turned to offer that ear, held while listening."),
     Design("CryGesture", (("cry", A), ("cry", B), ("weep", B), ("sob", A), ("tears", B), ("bewail", A),
                           ("lament", B)), ("iconic",), ("sadness",),
-           ((0.6, {**_both(-0.98, 0.21, 0.27, -1.45, 1.39), "HeadPitch": 0.35}),
+           ((0.6, {**_both(-0.98, 0.21, 0.27, -1.45, 1.39), "HeadPitch": 0.35, "HipPitch": -0.15}),
             (0.3, {"HeadPitch": 0.45, "LShoulderPitch": -0.9, "RShoulderPitch": -0.9}),
             (0.3, {"HeadPitch": 0.32, "LShoulderPitch": -1.0, "RShoulderPitch": -1.0}),
             (0.3, {"HeadPitch": 0.45}), (0.6, _REST)),
@@ -139,7 +139,7 @@ DESIGNS: tuple[Design, ...] = (
            ((0.6, _both(0.25, 1.3, -1.5, -0.05)), (0.5, {}), (0.6, _REST)),
            "Both arms spread wide in front, palms forward."),
     Design("SmallGesture", (("small", A), ("small", B), ("tiny", A)), ("iconic",), ("neutral",),
-           ((0.6, {**_both(0.6, 0.01, -1.2, -1.05), "HeadPitch": 0.25}),
+           ((0.6, {**_both(0.6, 0.01, -1.2, -1.05), "HeadPitch": 0.25, "HipPitch": -0.18}),
             (0.5, {"LElbowRoll": -1.2, "RElbowRoll": 1.2}), (0.5, _REST)),
            "Both hands close together in front of the body, head bent to look at them."),
     Design("StopGesture", (("stop", A), ("stop", B), ("wait", B), ("halt", A), ("keep away", B), ("stay", A)), ("emblem",),
@@ -154,7 +154,7 @@ DESIGNS: tuple[Design, ...] = (
            "Right arm sweeping forward, then out and back over the shoulder, the head following it."),
     Design("CheerGesture", (("cheer", A), ("hooray", B), ("celebrate", B), ("rejoice", A), ("for joy", B)),
            ("emblem", "metaphoric"), ("joy", "surprise"),
-           ((0.5, {**_both(-1.5, 0.3, -1.0, -0.3), "HeadPitch": -0.25}),
+           ((0.5, {**_both(-1.5, 0.3, -1.0, -0.3), "HeadPitch": -0.25, "HipPitch": 0.05}),
             (0.3, {"LElbowRoll": -0.7, "RElbowRoll": 0.7}), (0.3, {"LElbowRoll": -0.2, "RElbowRoll": 0.2}),
             (0.5, _REST)),
            "Both arms raised high, pumping once."),
@@ -181,7 +181,7 @@ DESIGNS: tuple[Design, ...] = (
            "Right arm raised straight up above the head, the eyes following it, held."),
     Design("LookGesture", (("look", A), ("look", B), ("behold", A), ("lo and behold", B), ("gaze", A), ("peer", B),
                            ("see", A)), ("deictic", "iconic"), ("surprise", "neutral"),
-           ((0.45, {**_R_BROW, "HeadYaw": 0.35, "HeadPitch": -0.05}), (0.5, {"HeadYaw": -0.35}),
+           ((0.45, {**_R_BROW, "HeadYaw": 0.35, "HeadPitch": -0.05, "HipRoll": 0.06}), (0.5, {"HeadYaw": -0.35}),
             (0.4, {"HeadYaw": 0.1}), (0.45, _REST)),
            "Right hand flat at the brow shading the eyes, the head scanning from side to side."),
 )
@@ -234,9 +234,11 @@ def trajectory(design: Design, joints: tuple[str, ...]) -> tuple[np.ndarray, np.
 
 def recording_of(design: Design, index: int = 0):
     """The generated ``Recording`` of ``design``."""
-    from narrob_agent.gestures.records import RECORD_JOINTS, Recording
+    from narrob_agent.gestures.records import LEG_JOINTS, RECORD_JOINTS, Recording
 
-    times, angles = trajectory(design, RECORD_JOINTS)
+    # The hip and knee are in the recording when the design moves them (the bow bends from the hip).
+    legs = any(abs(pose.get(j, _REST[j]) - _REST[j]) > 1e-9 for _s, pose in design.keys for j in LEG_JOINTS)
+    times, angles = trajectory(design, RECORD_JOINTS + (LEG_JOINTS if legs else ()))
     return Recording.from_angles(times, angles, start=START + timedelta(minutes=index),
                                  source=f"designed:{design.name}",
                                  config={"generator": "narrob_agent.ontology.library", "fps": FPS,
@@ -354,8 +356,7 @@ def build_library(folder: str | Path):
         for k, (text, who) in enumerate(design.labels[1:], start=1):
             kb.add_label(design.name, text, evaluator=who, synset=pinned.get(text),
                          created=when + timedelta(seconds=k))
-        # The key poses name every joint the design moves: the bow's hip is there, though a
-        # recording (arms and head) cannot carry it.
+        # The key poses name every joint the design moves, the legs too (as its recording does).
         moved = RECORD_JOINTS + tuple(j for j in GROUPS["Legs"] if any(j in o for _s, o in design.keys))
         poses, times = key_poses(design, moved)
         for pose, t in zip(poses[1:-1], times[1:-1]):

@@ -391,7 +391,10 @@ class NaoqiVoice:
     100 %), the pitch (the storyteller's espeak scale, 50 normal) ``\\vct=\\`` (100 %
     normal, 50-200); story text cannot inject tags or
     instructions (``\\`` and ``^`` are dropped). Returns when the robot has said it or
-    :meth:`stop` cut it.
+    :meth:`stop` cut it. :meth:`measure` times a story's utterances as NAOqi's voice says them
+    (150 words a minute at 100 %, pauses at commas and sentence ends), so the storyteller fits
+    the gestures to that voice; where a robot's voice runs faster or slower, the storyteller's
+    clock follows the voice as it speaks.
     """
 
     def __init__(self, robot: NaoqiRobot, animated: bool = True):
@@ -402,10 +405,25 @@ class NaoqiVoice:
     def available(self) -> bool:
         return self.robot.has("ALTextToSpeech") or self.robot.has("ALAnimatedSpeech")
 
+    @staticmethod
+    def _rate(rate_wpm: float) -> int:
+        return round(min(max(100.0 * float(rate_wpm) / _WPM_AT_100, 50.0), 400.0))
+
+    @staticmethod
+    def _clean(text: str) -> str:
+        return " ".join(text.replace("\\", " ").replace("^", " ").split())
+
+    def measure(self, cues: Sequence, words_per_minute: float = _WPM_AT_100) -> list[float]:
+        """Seconds each speech cue (``text``, ``rate`` percent) takes NAOqi's voice to say."""
+        from narrob_agent.naoqi.speech import speech_seconds
+
+        return [speech_seconds(self._clean(c.text).split(), self._rate(words_per_minute * c.rate / 100.0))
+                for c in cues]
+
     def speak(self, text: str, rate_wpm: float = _WPM_AT_100, pitch: float = 50.0) -> None:
-        rate = round(min(max(100.0 * float(rate_wpm) / _WPM_AT_100, 50.0), 400.0))
+        rate = self._rate(rate_wpm)
         vct = round(min(max(2.0 * float(pitch), 50.0), 200.0))
-        clean = " ".join(text.replace("\\", " ").replace("^", " ").split())
+        clean = self._clean(text)
         if clean:
             self.robot.say(f"\\rspd={rate}\\ \\vct={vct}\\ {clean}", animated=self.animated)
 

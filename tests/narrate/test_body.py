@@ -100,6 +100,29 @@ def test_the_bow_bends_the_hip(told):
     assert performance.targets(bow.start_s + bow.duration_s + 1.0)[0][hip] > -0.2
 
 
+def test_the_hip_bend_comes_from_the_recording_not_the_gesture_name(told):
+    """The bow's recording carries HipPitch and KneePitch; the same recording under another
+    name bends the same way, and the bow without its legs does not bend at all."""
+    from dataclasses import replace
+
+    from narrob_agent.gestures.records import LEG_JOINTS, Recording
+    from narrob_agent.narrate.sequencer import Timeline
+
+    timeline, recordings = told
+    bow = recordings["BowGesture"]
+    assert bow.joints[-3:] == LEG_JOINTS and bow.joint_angles()[:, -2].min() < -0.5
+    (cue,) = [c for c in timeline.of(GestureCue) if c.gesture == "BowGesture"]
+    hip = JOINT_NAMES.index("HipPitch")
+    middle = cue.start_s + cue.duration_s / 2
+    renamed = Timeline(tuple(replace(c, gesture="CurtseyGesture") if c is cue else c for c in timeline.cues),
+                       timeline.duration_s)
+    as_curtsey = Performance(renamed, {**recordings, "CurtseyGesture": bow}).targets(middle)[0][hip]
+    assert as_curtsey == pytest.approx(Performance(timeline, recordings).targets(middle)[0][hip])
+    arms_only = Recording(tuple(replace(f, legs=None) for f in bow.frames), source=bow.source)
+    upright = Performance(timeline, {**recordings, "BowGesture": arms_only}).targets(middle)[0][hip]
+    assert upright > -0.2 and as_curtsey < upright - 0.3
+
+
 def test_blinks_and_config_checks():
     closed = [blink(t) for t in np.arange(0, 20, 0.02)]
     assert max(closed) > 0.9 and np.mean(np.array(closed) > 0.5) < 0.05

@@ -251,6 +251,73 @@ def test_voice_for_the_storyteller(sim):
     assert fast < 3.0  # 10 words at 300 words a minute
 
 
+def test_a_story_told_by_the_storyteller_reaches_the_robot_within_its_speed_cap(sim, tmp_path):
+    """The storyteller on NAOqi (``narrob tell --robot naoqi:URL``): the body language, the bow's
+    hip (from its recording) and the eyes reach the robot, every command is one the robot can
+    follow at its speed cap, the voice is timed before the story (no waiting for it), and a
+    quotation and its tag are said as one utterance."""
+    import numpy as np
+
+    from narrob_agent.narrate import Annotator
+    from narrob_agent.narrate.sequencer import GestureCue
+    from narrob_agent.narrate.storyteller import Storyteller
+    from narrob_agent.ontology import open_kb
+    from narrob_agent.robot.joints import JOINT_NAMES, VELOCITY_LIMITS
+
+    kb = open_kb(tmp_path / "kb")
+    text = "The Bow\n\nThe prince bowed low to the old king.\n\n'Oh, very badly indeed!' she replied."
+    limits = np.array([VELOCITY_LIMITS[n] for n in JOINT_NAMES])
+    sent: list[np.ndarray] = []
+
+    class Watched(NaoqiRobot):
+        def set_targets(self, names, angles):
+            if tuple(names) == JOINT_NAMES:
+                sent.append(np.array(angles, dtype=float))
+            super().set_targets(names, angles)
+
+    motion, leds, clock = sim.service("ALMotion"), sim.service("ALLeds"), sim.inspect
+    samples, colours = [], set()
+    done = threading.Event()
+
+    def sample() -> None:
+        while not done.is_set():
+            before = clock.robotTime()
+            angles = motion.getAngles(list(JOINT_NAMES), True)
+            if clock.robotTime() - before < 0.011:
+                samples.append((before, np.array(angles)))
+            colours.add(tuple(round(c, 2) for c in leds.getIntensity("FaceLeds")))
+            time.sleep(0.1)
+
+    heard_before = len(sim.inspect.spoken())
+    with Watched(sim.url, max_speed=0.5) as robot:
+        teller = Storyteller(robot, Annotator(kb.labels()), voice=robot.voice(), recordings=kb, fps=25.0)
+        prepared = teller.prepare(text)
+        assert "BowGesture" in {c.gesture for c in prepared.timeline.of(GestureCue)}
+        thread = threading.Thread(target=sample)
+        thread.start()
+        t0 = time.monotonic()
+        teller.tell(prepared)
+        assert teller.wait(60) and teller.state == "finished"
+        told_s = time.monotonic() - t0
+        done.set()
+        thread.join()
+        robot.rest()
+    # Commands: each frame's step is within the robot's cap (0.5 of the top speeds).
+    steps = np.abs(np.diff(np.array(sent), axis=0)) * 25.0 / limits
+    assert steps.max() <= 0.5 + 1e-6
+    # What the robot did: within the cap (sampled every 0.1 s on the simulator's 10 ms clock), the hip bent.
+    times = np.array([t for t, _ in samples])
+    angles = np.array([a for _, a in samples])
+    speeds = np.abs(np.diff(angles, axis=0)) / np.maximum(np.diff(times), 1e-3)[:, None] / limits
+    assert speeds.max() <= 0.5 * 1.25
+    assert angles[:, JOINT_NAMES.index("HipPitch")].min() < -0.3
+    assert np.ptp(angles[:, JOINT_NAMES.index("HipRoll")]) > 0.005  # the sway
+    assert len(colours) >= 4  # the eyes fade between moods and blink
+    spoken = sim.inspect.spoken()[heard_before:]
+    assert "'Oh, very badly indeed!' she replied." in spoken
+    assert told_s < prepared.timeline.duration_s + 2.0  # not held waiting for the voice
+
+
 def test_documented_api_client_script_drives_the_simulator(sim):
     proc = subprocess.run([sys.executable, str(REPO / "examples" / "naoqi_client.py"), "--url", sim.url],
                           capture_output=True, text=True, timeout=120, check=False)
