@@ -406,6 +406,9 @@ class GestureMatcher:
         unreal = self._not_in_the_scene(tokens, kids, lemmas, i)
         if unreal:
             return unreal
+        if (len(label_words) == 1 and tok.text[:1].isupper() and 0 <= tok.head < len(tokens)
+                and tokens[tok.head].pos == "PROPN" and tok.dep in ("compound", "flat", "amod", "name")):
+            return "part of a name"  # "Big Claus", "the Great Bear"
         if tok.pos == "VERB" and _plural_noun(tag.label) and tok.text.lower() != tag.label.lower():
             return "a verb for a label that names a thing"  # "tore it" is no "tears"
         if tok.pos == "VERB" and self._needs_a_sentient_subject(tag) and self._inanimate_subject(tokens, kids, i):

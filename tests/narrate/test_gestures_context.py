@@ -133,6 +133,9 @@ def test_two_gestures_in_a_long_sentence_one_in_a_short(library_annotator):
     ("They led a merry life together.", "FollowGesture"),
     # A verb of perception with "like" says what something resembles.
     ("He looked like a king in his new coat.", "LookGesture"),
+    # A label word that is part of a name.
+    ("Little Claus and Big Claus lived in one village.", "BigGesture"),
+    ("Then Big Claus went to the market.", "BigGesture"),
 ])
 def test_kinds_of_false_positive_remove_the_gesture(library_annotator, text, gone):
     assert gone not in _all(library_annotator, text)
@@ -155,6 +158,7 @@ def test_kinds_of_false_positive_remove_the_gesture(library_annotator, text, gon
     ("The shepherd led the sheep into the valley.", "FollowGesture"),
     ("He followed the sound until he came to a cave.", "FollowGesture"),
     ("He looked at the king in his new coat.", "LookGesture"),
+    ("Then the big dog went to the market.", "BigGesture"),
 ])
 def test_the_same_words_in_the_scene_keep_the_gesture(library_annotator, text, kept):
     assert kept in _all(library_annotator, text)
