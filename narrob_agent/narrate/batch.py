@@ -11,7 +11,9 @@ Two ways to run on several cores: local worker processes (``jobs``, or a reusabl
 :class:`WorkerPool`), or a Dask distributed cluster (``cluster="tcp://scheduler:8786"`` or
 ``"local:N"``). On a cluster the workers may be other machines: this process reads each
 story and sends its text, the workers send the rendered output back, and this process
-writes it, so the files are byte for byte those of the local workers. A task whose worker
+writes it, so the files are byte for byte those of the local workers. A large story is cut
+at paragraph breaks as for the local workers, its parts spread over the cluster, and their
+annotations joined here. A task whose worker
 dies is run again elsewhere by the scheduler; a file whose workers keep dying is reported.
 """
 
@@ -463,10 +465,11 @@ def _write(chunks: Iterable[list], item: StoryInput, fmt: str, out_dir: str | No
 
 
 def _ensure_shared_caches(config) -> None:
-    # Build the LSA space once in the parent, so workers only load the cached file.
-    from narrob_agent.narrate.emotion import lsa_space
+    # Build the LSA space once in the parent, so workers only load the cached file; only the
+    # paper's mood detector uses it (the default one does not: no seconds spent on it then).
+    if "emotion" in config.pipeline and config.mood == "paper":
+        from narrob_agent.narrate.emotion import lsa_space
 
-    if "emotion" in config.pipeline:
         lsa_space(config.emotion.lsa)
 
 
@@ -492,6 +495,13 @@ def _cluster_task(name: str, text: str, fmt: str, labels: list[dict], config) ->
         return None, 0, str(exc)
     except Exception as exc:  # noqa: BLE001 - one bad file must not stop the batch
         return None, 0, f"{name}: {type(exc).__name__}: {exc}"
+
+
+def _cluster_part(text: str, offset: int, labels: list[dict], config) -> tuple[list, str | None]:
+    """On a Dask worker: the annotations of one part of a large story (offsets into the whole
+    story), or its error; joined, rendered and written by the client as with local workers."""
+    _init_worker(labels, config, single_thread=True)
+    return _annotate_part((text, offset))
 
 
 def parse_cluster(spec: str) -> tuple[str, int | str]:
@@ -558,10 +568,27 @@ def _on_cluster(items: list[StoryInput], data: list[dict], config, fmt: str, out
                 text, warning = read_story(item)
             except NarrobError as exc:
                 return item, None, FileResult(item.name, None, 0, 0.0, str(exc)), None
+            # A large story is cut at paragraph breaks as for local workers (the same rule),
+            # so its parts are spread over the cluster instead of one worker doing it all.
+            parts = split_for_workers(text) if item.path is not None and _size(item.path) > 2 * PART_CHARS else []
+            if len(parts) > 1:
+                futures = [client.submit(_cluster_part, part, offset, data, config, pure=False,
+                                         key=f"narrob-annotate-{k}-{n}-{os.getpid()}")
+                           for n, (offset, part) in enumerate(parts)]
+                return item, futures, None, warning
             # pure=False: the same text twice (two copies of a tale) is still two tasks.
             future = client.submit(_cluster_task, item.name, text, fmt, data, config, pure=False,
                                    key=f"narrob-annotate-{k}-{os.getpid()}")
             return item, future, None, warning
+
+        def part_results(futures: list) -> Iterator[tuple[list, str | None]]:
+            for future in futures:
+                try:
+                    yield future.result()
+                except KilledWorker:
+                    yield [], "the Dask workers running a part of it died (killed, or out of memory?)"
+                except (OSError, TimeoutError) as exc:
+                    yield [], f"lost the Dask scheduler ({exc})"
 
         pending = iter(enumerate(items))
         for k, item in pending:
@@ -575,6 +602,10 @@ def _on_cluster(items: list[StoryInput], data: list[dict], config, fmt: str, out
                 queue.append((following[0], *submit(*following)))
             if early is not None:
                 yield early
+                continue
+            if isinstance(future, list):
+                started.pop(k)
+                yield _join_parts(item, part_results(future), fmt, out)
                 continue
             try:
                 text, count, error = future.result()

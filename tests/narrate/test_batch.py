@@ -251,18 +251,30 @@ def test_a_worker_that_dies_fails_its_files_instead_of_hanging_the_batch(tmp_pat
 TALES = ("grimm_the_old_man_and_his_grandson.txt", "grimm_the_fox_and_the_cat.txt", "andersen_the_real_princess.txt")
 
 
-def test_a_local_dask_cluster_writes_the_same_bytes_as_two_local_workers(shared_dir, tmp_path, plain_labels, pool):
+def test_a_local_dask_cluster_writes_the_same_bytes_as_two_local_workers(shared_dir, tmp_path, plain_labels, pool,
+                                                                         monkeypatch):
     """``--cluster local:2`` (two Dask worker processes; the text goes to them, the output
     comes back and is written here) against the same tales on two local workers; one Dask
-    worker is killed after the first file, and its files are done again by the other."""
+    worker is killed after the first file, and its files are done again by the other. A large
+    story goes to the cluster in parts cut at paragraph breaks, as to the local workers."""
     import multiprocessing
     import os
     import shutil
     import signal
 
+    from narrob_agent.narrate import batch
+
     for copy in range(2):  # enough files that some are still to do when a worker dies
         for name in TALES:
             shutil.copy(shared_dir / "data" / "stories" / name, tmp_path / f"{copy}-{name}")
+    # Above 2 x 1,200 bytes a story is large (the client decides; workers only annotate parts).
+    monkeypatch.setattr(batch, "PART_CHARS", 1200)
+    large = "\n\n".join((shared_dir / "data" / "stories" / name).read_text(encoding="utf-8").strip()
+                        for name in TALES * 2)
+    (tmp_path / "zz-large.txt").write_text(large, encoding="utf-8")
+    cuts: list[int] = []
+    split = batch.split_for_workers
+    monkeypatch.setattr(batch, "split_for_workers", lambda text: cuts.append(len(split(text))) or split(text))
     items = collect_inputs([str(tmp_path)])
     before = {p.pid for p in multiprocessing.active_children()}  # the local pool's workers
     results = annotate_batch(items, plain_labels, fmt="jsonl", out_dir=tmp_path / "dask", cluster="local:2")
@@ -271,8 +283,9 @@ def test_a_local_dask_cluster_writes_the_same_bytes_as_two_local_workers(shared_
     assert len(workers) == 2, workers
     os.kill(workers[0].pid, signal.SIGKILL)  # as the OOM killer would
     on_cluster += list(results)
+    assert len(cuts) == 1 and cuts[0] > 2, cuts  # the large story, in parts (the tales are whole)
     local = list(annotate_batch(items, plain_labels, fmt="jsonl", out_dir=tmp_path / "j2", pool=pool))
-    assert [r.error for r in on_cluster] == [None] * len(items) == [None] * 6
+    assert [r.error for r in on_cluster] == [None] * len(items) == [None] * 7
     assert [r.sentences for r in on_cluster] == [r.sentences for r in local] and on_cluster[0].sentences > 5
     for item in items:
         out = item.out_name + ".jsonl"
