@@ -290,3 +290,15 @@ def test_a_local_dask_cluster_writes_the_same_bytes_as_two_local_workers(shared_
     for item in items:
         out = item.out_name + ".jsonl"
         assert (tmp_path / "dask" / out).read_bytes() == (tmp_path / "j2" / out).read_bytes(), out
+
+
+def test_the_lsa_space_is_built_before_a_batch_only_for_the_mood_detector_that_uses_it(monkeypatch):
+    from narrob_agent.narrate import batch, emotion
+    from narrob_agent.narrate.pipeline import AnnotatorConfig
+
+    built: list = []
+    monkeypatch.setattr(emotion, "lsa_space", lambda config=None, *a, **k: built.append(config))
+    batch._ensure_shared_caches(AnnotatorConfig())
+    assert built == []  # the default mood detector: no seconds spent on an LSA space
+    batch._ensure_shared_caches(AnnotatorConfig(mood="paper"))
+    assert len(built) == 1
