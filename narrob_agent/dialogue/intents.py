@@ -3,10 +3,12 @@
 Each intent is a canonical request the S-AIML understands ("TELL ME A STORY") with example
 phrasings (``kb/aiml/intents.txt``: ``CANONICAL :: example | example | ...``). A sentence is
 compared with every example by cosine similarity of TF-IDF vectors over word 1-2-grams and
-character 2-4-grams (scikit-learn), so "can u read me sumthing" still lands near "read me a
-story". The best example's similarity is the confidence: at or above :attr:`accept` the
-canonical request is answered; between :attr:`ask` and it, the robot asks whether that is
-what was meant; below, it asks a clarifying question.
+character 2-4-grams (fitted with scikit-learn; a sentence is then scored with the fitted
+analyzers, vocabularies and idf and one product, without transform()'s per-call overhead), so
+"can u read me sumthing" still lands near "read me a story". The best example's similarity is
+the confidence: at or above :attr:`accept` the canonical request is answered; between
+:attr:`ask` and it, the robot asks whether that is what was meant; below, it asks a
+clarifying question.
 """
 
 from __future__ import annotations
@@ -15,6 +17,8 @@ import re
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
+
+import numpy as np
 
 from narrob_agent.errors import NarrobError
 
@@ -86,16 +90,46 @@ class IntentMatcher:
                                       sublinear_tf=True)),
             ("chars", TfidfVectorizer(analyzer="char_wb", ngram_range=(2, 4), sublinear_tf=True)),
         ])
-        self._matrix = self._vectorizer.fit_transform(self._texts)
+        matrix = self._vectorizer.fit_transform(self._texts)
         # Each half has unit norm; the union's norm is sqrt(2): scale so cosine is in [0, 1].
-        self._matrix = self._matrix / 2 ** 0.5
+        # Dense (examples x features, a few hundred by a few thousand): a sentence's few
+        # features pick its columns.
+        self._matrix = np.asarray((matrix / 2 ** 0.5).todense())
+        # What transform() does for one sentence, without its per-call checks (milliseconds
+        # a sentence): each half's analyzer, vocabulary and idf, in the union's order.
+        self._halves = [(vec.build_analyzer(), vec.vocabulary_, vec.idf_)
+                        for _name, vec in self._vectorizer.transformer_list]
+
+    def vector(self, text: str) -> tuple[np.ndarray, np.ndarray]:
+        """The sentence's TF-IDF vector as (feature columns, values), as the fitted union
+        gives it: sublinear counts times idf, each half of unit length, over sqrt(2)."""
+        columns: list[np.ndarray] = []
+        values: list[np.ndarray] = []
+        offset = 0
+        for analyzer, vocabulary, idf in self._halves:
+            counts: dict[int, int] = {}
+            for gram in analyzer(text):
+                j = vocabulary.get(gram)
+                if j is not None:
+                    counts[j] = counts.get(j, 0) + 1
+            if counts:
+                cols = np.fromiter(counts, dtype=np.intp, count=len(counts))
+                tf = np.fromiter(counts.values(), dtype=np.float64, count=len(counts))
+                weights = (np.log(tf) + 1.0) * idf[cols]
+                weights /= np.sqrt(np.dot(weights, weights))
+                columns.append(cols + offset)
+                values.append(weights / 2 ** 0.5)
+            offset += len(idf)
+        if not columns:
+            return np.zeros(0, dtype=np.intp), np.zeros(0)
+        return np.concatenate(columns), np.concatenate(values)
 
     def match(self, text: str) -> Guess | None:
         """The nearest intent with its confidence, or None without intents or words."""
         if self._vectorizer is None or not text.strip():
             return None
-        vec = self._vectorizer.transform([text.lower()]) / 2 ** 0.5
-        sims = (self._matrix @ vec.T).toarray().ravel()
+        cols, weights = self.vector(text.lower())
+        sims = self._matrix[:, cols] @ weights
         best = int(sims.argmax())
         label = self._labels[best]
         # One shared word in a long sentence is no match ("remove the label hello from ..."

@@ -218,6 +218,7 @@ class SAimlKernel(aiml.Kernel):
             self._elementProcessors.pop(name, None)
         self._brains: dict[tuple[str, str], StateBrain] = {}
         self._word_cache: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {}
+        self._filler_cache: tuple[str, list[list[str]], list[list[str]]] | None = None
         for short, long in EXTRA_CONTRACTIONS.items():
             self._subbers["normal"][short] = long
         self._ctx: TurnContext | None = None
@@ -377,25 +378,29 @@ class SAimlKernel(aiml.Kernel):
 
     def strip_fillers(self, words: list[str], display: list[str]) -> tuple[list[str], list[str]]:
         """Drop :data:`LEADING_FILLERS` and :data:`TRAILING_FILLERS` while other words remain."""
-        bot = self.getBotPredicate("name").upper()
-
-        def resolve(phrase):
-            return [bot if w == "BOT_NAME" else w for w in phrase]
-
+        leading, trailing = self._fillers()
         changed = True
         while changed and len(words) > 1:
             changed = False
-            for phrase in LEADING_FILLERS:
-                p = resolve(phrase)
+            for p in leading:
                 if len(words) > len(p) and words[:len(p)] == p:
                     words, display, changed = words[len(p):], display[len(p):], True
                     break
-            for phrase in TRAILING_FILLERS:
-                p = resolve(phrase)
+            for p in trailing:
                 if len(words) > len(p) and words[-len(p):] == p:
                     words, display, changed = words[:-len(p)], display[:-len(p)], True
                     break
         return words, display
+
+    def _fillers(self) -> tuple[list[list[str]], list[list[str]]]:
+        """The filler phrases with BOT_NAME as the bot's name, made once per name."""
+        bot = self.getBotPredicate("name").upper()
+        cached = self._filler_cache
+        if cached is None or cached[0] != bot:
+            def resolve(phrases):
+                return [[bot if w == "BOT_NAME" else w for w in phrase] for phrase in phrases]
+            cached = self._filler_cache = (bot, resolve(LEADING_FILLERS), resolve(TRAILING_FILLERS))
+        return cached[1], cached[2]
 
     def match(self, kind: str, text: str, session_id: str):
         """Find the category for ``text`` in the session's state, then globally."""

@@ -100,6 +100,7 @@ class Normaliser:
             # names count as common words so that "mlio" becomes "milo".
             self._spell.create_dictionary_entry(w, max(self.english.get(w, 0), 1_000_000))
         self._cache: dict[str, tuple[str, str]] = {}
+        self._light_cache: dict[str, str] = {}
 
     # -- the two variants -------------------------------------------------------------------
     def variants(self, text: str) -> list[str]:
@@ -114,6 +115,15 @@ class Normaliser:
         return [cached[0]] if cached[0] == cached[1] else list(cached)
 
     def light(self, text: str) -> str:
+        cached = self._light_cache.get(text)
+        if cached is None:
+            cached = self._light(text)
+            if len(self._light_cache) > 8192:  # a bound, not an LRU: turns repeat few texts
+                self._light_cache.clear()
+            self._light_cache[text] = cached
+        return cached
+
+    def _light(self, text: str) -> str:
         text = " ".join(text.translate(_APOSTROPHE).split())
         bare = re.sub(r"[^\w\s]", "", text.lower()).strip()
         bare = _REPEAT3.sub(r"\1", bare)

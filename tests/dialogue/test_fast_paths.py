@@ -81,3 +81,29 @@ def test_an_entry_whose_label_has_no_words_is_mentioned_at_the_start_as_before()
     lexicon = Lexicon([("Object", "???", "Some Story", ""), ("Character", "Milo the kitten", "Some Story", "m")])
     for text in ("", "who is milo", "milo"):
         assert lexicon.mentions(text) == _scan(lexicon, text)
+
+
+def test_intent_scores_are_the_fitted_vectorizers_scores():
+    """The precomputed vocabulary and product give the similarities scikit-learn's
+    transform gives, so every guess (intent, example, confidence) is the one it gave."""
+    from narrob_agent.dialogue.engine import default_aiml_dir
+    from narrob_agent.dialogue.intents import IntentMatcher, read_intents
+
+    intents = read_intents(default_aiml_dir() / "intents.txt")
+    matcher = IntentMatcher(intents)
+    union = matcher._vectorizer
+    texts = _sentences() + [e.lower() for i in intents for e in i.examples] + [
+        "can u read me sumthing", "zorg blip flib", "qqq", "a", "tell tell tell me me a a story story",
+        "what's ur fav0rite  gesture?!", "éclair au chocolat", "x"]
+    assert len(texts) > 200
+    compared = 0
+    for text in texts:
+        if not text.strip():
+            continue
+        expected = (matcher._matrix @ (union.transform([text.lower()]) / 2 ** 0.5).T.toarray()).ravel()
+        cols, weights = matcher.vector(text.lower())
+        got = matcher._matrix[:, cols] @ weights
+        assert abs(got - expected).max() < 1e-12, text
+        assert int(got.argmax()) == int(expected.argmax()), text
+        compared += 1
+    assert compared > 200
