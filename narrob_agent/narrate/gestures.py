@@ -413,6 +413,9 @@ class GestureMatcher:
             return "a verb for a label that names a thing"  # "tore it" is no "tears"
         if tok.pos == "VERB" and self._needs_a_sentient_subject(tag) and self._inanimate_subject(tokens, kids, i):
             return "an experiencer verb without a sentient subject"  # "a soft voice cried"
+        if (tok.pos == "VERB" and len(label_words) == 1 and self._has_sense(lemmas[i], "verb.weather")
+                and self._sentient_subject(tokens, kids, i)):
+            return "a weather verb said of someone"  # "the giant thundered", "she stormed out"
         sense = self._label_lexname(tag) if tok.pos == "VERB" and len(label_words) == 1 else None
         if sense == "verb.perception" and any(lemmas[c] == "like" and tokens[c].dep == "prep" for c in kids[i]):
             return "resemblance, not perception"  # "he looked like a king"
@@ -587,22 +590,39 @@ class GestureMatcher:
         return bool(frames) and not any(f.startswith("Something") or f.startswith("It ") for f in frames)
 
     @staticmethod
-    def _inanimate_subject(tokens, kids, i: int) -> bool:
-        """Whether verb ``i`` (or the verb it is conjoined to) has an active subject that is a
-        common noun naming no person or animal in its most frequent WordNet sense."""
+    def _subject(tokens, kids, i: int) -> int | None:
+        """The active subject of verb ``i``, or of the verb it is conjoined to."""
         k = i
         for _ in range(3):
             subj = next((c for c in kids[k] if tokens[c].dep in ("nsubj", "csubj")), None)
             if subj is not None:
-                tok = tokens[subj]
-                if tok.pos != "NOUN":
-                    return False
-                kind = _noun_lexname(tok.lemma.lower())
-                return kind is not None and kind not in _SENTIENT
+                return subj
             if tokens[k].dep != "conj" or not 0 <= tokens[k].head < len(tokens):
-                return False
+                return None
             k = tokens[k].head
-        return False
+        return None
+
+    def _sentient_subject(self, tokens, kids, i: int) -> bool:
+        """Whether verb ``i`` is said of a person or an animal (a pronoun other than "it",
+        a name, or a noun of person or animal in its most frequent WordNet sense)."""
+        subj = self._subject(tokens, kids, i)
+        if subj is None:
+            return False
+        tok = tokens[subj]
+        if tok.pos == "PRON":
+            return tok.lemma.lower() not in ("it", "this", "that", "which", "what")
+        if tok.pos == "PROPN":
+            return True
+        return tok.pos == "NOUN" and _noun_lexname(tok.lemma.lower()) in ("noun.person", "noun.animal")
+
+    def _inanimate_subject(self, tokens, kids, i: int) -> bool:
+        """Whether verb ``i`` (or the verb it is conjoined to) has an active subject that is a
+        common noun naming no person or animal in its most frequent WordNet sense."""
+        subj = self._subject(tokens, kids, i)
+        if subj is None or tokens[subj].pos != "NOUN":
+            return False
+        kind = _noun_lexname(tokens[subj].lemma.lower())
+        return kind is not None and kind not in _SENTIENT
 
     @staticmethod
     def _ceased(tokens, kids, lemmas, i: int) -> bool:

@@ -136,6 +136,9 @@ def test_two_gestures_in_a_long_sentence_one_in_a_short(library_annotator):
     # A label word that is part of a name.
     ("Little Claus and Big Claus lived in one village.", "BigGesture"),
     ("Then Big Claus went to the market.", "BigGesture"),
+    # A weather verb said of a person is a figure of speech.
+    ("The giant thundered at his servants.", "ThunderGesture"),
+    ("She stormed out of the room.", "ThunderGesture"),
 ])
 def test_kinds_of_false_positive_remove_the_gesture(library_annotator, text, gone):
     assert gone not in _all(library_annotator, text)
@@ -159,6 +162,8 @@ def test_kinds_of_false_positive_remove_the_gesture(library_annotator, text, gon
     ("He followed the sound until he came to a cave.", "FollowGesture"),
     ("He looked at the king in his new coat.", "LookGesture"),
     ("Then the big dog went to the market.", "BigGesture"),
+    ("It thundered all night.", "ThunderGesture"),
+    ("The storm raged over the sea.", "ThunderGesture"),
 ])
 def test_the_same_words_in_the_scene_keep_the_gesture(library_annotator, text, kept):
     assert kept in _all(library_annotator, text)
