@@ -641,11 +641,10 @@ def _kinect_arrays(path: Path, sep: str | None, joints: int, index: np.ndarray):
     if rows is None or not len(rows) or not np.isfinite(rows[:, 0]).all():
         return None
     n = len(rows)
-    per = (rows.shape[1] - 1) // 15
-    table = rows[:, 1:].reshape(n, 15, per)
+    # Columns: the time, x y z of the 15 joints, then their 15 tracking states (if any).
     times = rows[:, 0].copy()
-    pos = table[:, :, :3].copy()
-    conf = _state_conf(table[:, :, 3]) if per == 4 else np.ones((n, 15))
+    pos = rows[:, 1:46].reshape(n, 15, 3)
+    conf = _state_conf(rows[:, 46:]) if rows.shape[1] == 61 else np.ones((n, 15))
     # No orientations in these files: identity, confidence 0 (read-only views, not 100 MB of copies).
     quat = np.broadcast_to(np.array([1.0, 0.0, 0.0, 0.0]), (n, 15, 4))
     return times, pos, quat, conf, np.broadcast_to(0.0, (n, 15))
@@ -656,7 +655,8 @@ def _columns(joints: int, index: np.ndarray, width: int) -> list[int] | None:
     if width not in (1 + joints * 4, 1 + joints * 3):
         return None
     per = 4 if width == 1 + joints * 4 else 3
-    return [0] + [1 + int(k) * per + c for k in index for c in range(per)]
+    states = [1 + int(k) * per + 3 for k in index] if per == 4 else []
+    return [0] + [1 + int(k) * per + c for k in index for c in range(3)] + states
 
 
 def _regular_rows(data: bytes, sep: str | None, joints: int, index: np.ndarray) -> np.ndarray | None:

@@ -26,28 +26,17 @@ _ZEROS = _U(0x3030303030303030)
 _DOTS = _U(0x2E2E2E2E2E2E2E2E)
 _ONES = _U(0x0101010101010101)
 _HIGH = _U(0x8080808080808080)
-_ONE, _THREE, _SIX = _U(1), _U(3), _U(6)
+_ALL = _U(0xFFFFFFFFFFFFFFFF)
+_ABOVE_NINE = _U(0x4646464646464646)   # + this sets a byte's top bit when the byte is above '9'
+_ONE, _SIX, _SIXTY_FOUR = _U(1), _U(6), _U(64)
 
 
-def _byte_masks(keep_bytes: int) -> tuple[int, int]:
-    """(lo, hi) masks keeping the last ``keep_bytes`` of a 16-byte window."""
-    junk = 16 - keep_bytes
-    low = (1 << (8 * junk)) - 1          # the junk bytes of the 128-bit window
-    return ~low & (2**64 - 1), ~(low >> 64) & (2**64 - 1)
-
-
-# By field length 0..16: what to keep of the window's two words, and the '0's that fill the rest.
-_KEEP = np.array([_byte_masks(k) for k in range(17)], dtype=np.uint64)
-_KEEP_LO, _KEEP_HI = _KEEP[:, 0].copy(), _KEEP[:, 1].copy()
-_FILL_LO, _FILL_HI = ~_KEEP_LO & _ZEROS, ~_KEEP_HI & _ZEROS
-# By decimals 0..15, and 16 for a number without a point: the power of ten of the point's
-# place and of the decimals (a point-less number is taken as it is).
-_SCALE = np.append(10.0 ** np.arange(1, 17), 1e300)
-_POW10 = np.append(10.0 ** np.arange(16), 1.0)
-#: Bytes the fast path accepts (with the separator); anything else sends the file the slow way.
-_NUMBER_BYTES = b"0123456789.-+eE\n"
-#: Fields decoded per block: the temporaries stay in the processor's cache.
-_BLOCK = 1 << 14
+#: By decimals 0..15: the power of ten the digits are divided by.
+_POW10 = 10.0 ** np.arange(16)
+#: Text read per block (whole lines): the arrays stay in the processor's cache.
+_BLOCK_BYTES = 1 << 20
+#: Fields decoded at once (a few hundred kB of temporaries: they stay in the cache).
+_CHUNK = 1 << 14
 
 
 def _digits8(x: np.ndarray) -> np.ndarray:
@@ -66,32 +55,41 @@ def _zero_bytes(t: np.ndarray) -> np.ndarray:
 def _decode(b: np.ndarray, words: np.ndarray, start: np.ndarray, end: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Values of the fields ``b[start:end]`` (each ending at byte 16 or later), and a mask of
     those this cannot decode exactly (more than 15 characters after the sign, no digit, a
-    second point or sign)."""
+    second point or sign, an exponent)."""
     neg = b[start] == 45
     length = end - start - neg
     odd = (length - 1).astype(np.uint64) > 14
+    # The 16 bytes that end with the field, as two little-endian words.
     lo, hi = words[end - 16], words[end - 8]
-    lo &= _KEEP_LO.take(length, mode="clip")
-    lo |= _FILL_LO.take(length, mode="clip")
-    hi &= _KEEP_HI.take(length, mode="clip")
-    hi |= _FILL_HI.take(length, mode="clip")
+    # Bytes before the field (16 - length of them) become '0'.
+    junk = ((16 - length) * 8).astype(np.uint64)
+    keep = _ALL << np.minimum(junk, _SIXTY_FOUR)       # numpy shifts by 64 or more give 0
+    lo &= keep
+    lo |= _ZEROS & ~keep
+    keep = _ALL << (np.maximum(junk, _SIXTY_FOUR) - _SIXTY_FOUR)
+    hi &= keep
+    hi |= _ZEROS & ~keep
     dot_lo, dot_hi = _zero_bytes(lo ^ _DOTS), _zero_bytes(hi ^ _DOTS)
     lo += dot_lo >> _SIX               # '.' + 2 is '0'
     hi += dot_hi >> _SIX
-    # Bytes after the point: from the bits above its 0x80; 16 stands for "no point".
+    # Bytes after the point: the bits above its 0x80 (and all of the second word's when the
+    # point is in the first).
+    first = dot_lo != 0
     above = np.bitwise_count(~(dot_lo - _ONE)) + np.bitwise_count(~(dot_hi - _ONE))
-    pointed = (dot_lo | dot_hi) != 0
-    decimals = ((above + (dot_lo != 0) * 64) >> 3).astype(np.intp) + (~pointed) * 16
-    # What is left must be digits: a '-' (the only other byte here) or a second point is not.
-    odd |= ((((lo - _ZEROS) & ~lo) | ((hi - _ZEROS) & ~hi)) & _HIGH) != 0
+    decimals = ((above + first * 64) >> 3).astype(np.intp)
+    pointed = first | (dot_hi != 0)
+    # What is left must be digits: bytes below '0' ('-', '+') or above '9' (an exponent) are
+    # not (``float`` reads those fields), nor is a second point.
+    wrong = ((lo - _ZEROS) & ~lo) | ((hi - _ZEROS) & ~hi) | (lo + _ABOVE_NINE) | (hi + _ABOVE_NINE) | lo | hi
+    odd |= (wrong & _HIGH) != 0
     odd |= (np.bitwise_count(dot_lo) + np.bitwise_count(dot_hi)) > 1
     odd |= length <= pointed           # "." and "-" alone
     whole = _digits8(lo).astype(float) * 1e8 + _digits8(hi).astype(float)
-    # ``whole`` reads the point as a 0 digit: take it out (all exact: below 2**53).
-    scale = _SCALE.take(decimals)
-    left = np.floor(whole / scale)
+    # ``whole`` read the point as a 0 digit: take it out (all exact: below 2**53).
     power = _POW10.take(decimals)
-    value = (left * power + (whole - left * scale)) / power
+    scale = power * 10.0
+    left = np.floor(whole / scale)
+    value = np.where(pointed, (left * power + (whole - left * scale)) / power, whole)
     return np.where(neg, -value, value), odd
 
 
@@ -108,103 +106,96 @@ def delimited_columns(data: bytes, sep: bytes, columns: list[int], width: int) -
     if not end or len(sep) != 1 or not hasattr(np, "bitwise_count") or data[end:].strip(b"\n"):
         return None
     text = data if end < len(data) else data + b"\n"   # every line ends with a newline
-    if text.translate(None, _NUMBER_BYTES + sep):
-        return None
     b = np.frombuffer(text, np.uint8, count=end + 1)
-    lines = np.flatnonzero(b == 10)
-    cuts = np.flatnonzero(b == sep[0])
-    n = len(lines)
-    if len(cuts) % n:
+    padded = text if len(text) >= 32 else text + bytes(32)   # room for a first field's window
+    # Every 8 bytes from every offset, as little-endian integers (a view, not a copy).
+    words = np.ndarray((len(padded) - 7,), dtype="<u8", buffer=padded, strides=(1,))
+    cols = np.asarray(columns, dtype=np.intp)
+    parts = []
+    lo = 0
+    # Blocks of whole lines: every array made here stays small (no fresh pages to fault in).
+    while lo <= end:
+        hi = text.find(b"\n", min(lo + _BLOCK_BYTES, end)) + 1
+        got = _block(b, words, text, lo, hi, sep[0], width, cols)
+        if got is None:
+            return None
+        parts.append(got)
+        lo = hi
+    return np.concatenate(parts) if len(parts) > 1 else parts[0]
+
+
+def _block(b: np.ndarray, words: np.ndarray, text: bytes, lo: int, hi: int, sep: int, width: int,
+           cols: np.ndarray) -> np.ndarray | None:
+    """:func:`delimited_columns` for the whole lines in ``b[lo:hi]``."""
+    part = b[lo:hi]
+    # Only the bytes of numbers: '+' to '9' but '/', newlines, the separator, 'e' and 'E'.
+    allowed = ((part - np.uint8(43)) <= 14) & (part != 47)
+    if sep != 44:
+        allowed &= part != 44
+    allowed |= (part == 10) | (part == sep) | ((part | np.uint8(32)) == 101)
+    if not allowed.all():
         return None
-    per = len(cuts) // n
+    cuts = np.flatnonzero(part == sep) + lo
+    n = int(np.count_nonzero(part == 10))
+    per = len(cuts) // n if n else 0
+    if per == 0 or len(cuts) != n * per:
+        return None
     grid = cuts.reshape(n, per)
+    if per == width:   # a separator ends every line: the newlines are right after the last ones
+        lines = grid[:, -1] + 1
+        if not (b[lines] == 10).all():
+            return None
+    else:
+        lines = np.flatnonzero(part == 10) + lo
     starts = np.empty(n, np.intp)
-    starts[0], starts[1:] = 0, lines[:-1] + 1
+    starts[0], starts[1:] = lo, lines[:-1] + 1
     # Every line holds exactly ``per`` separators, all trailing or none.
-    if per == 0 or not ((grid[:, 0] >= starts) & (grid[:, -1] < lines)).all():
+    if not ((grid[:, 0] >= starts) & (grid[:, -1] < lines)).all():
         return None
     trailing = grid[:, -1] == lines - 1
-    if trailing.any() and not trailing.all():
+    if (per if trailing[0] else per + 1) != width or not (trailing == trailing[0]).all():
         return None
-    if (per if trailing[0] else per + 1) != width or max(columns) >= width:
-        return None
-    # Every 8 bytes from every offset, as little-endian integers (a view, not a copy).
-    padded = text if len(text) >= 32 else text + bytes(32)   # room for a first field's window
-    words = np.ndarray((len(padded) - 7,), dtype="<u8", buffer=padded, strides=(1,))
-    forced = _exponent_fields(text, lines, grid, columns)
-    if forced is False:
-        return None
-    out = np.empty((n, len(columns)))
-    cols = np.asarray(columns, dtype=np.intp)
-    rows_per_block = max(1, _BLOCK // len(columns))
-    bounds = np.empty((min(n, rows_per_block), per + 2), np.intp)
-    for lo in range(0, n, rows_per_block):
-        hi = min(n, lo + rows_per_block)
-        # The separators around each field: field c lies between bounds[:, c] and bounds[:, c + 1].
-        edge = bounds[:hi - lo]
-        edge[:, 0] = starts[lo:hi] - 1
-        edge[:, 1:per + 1] = grid[lo:hi]
-        edge[:, per + 1] = lines[lo:hi]
-        s, e = edge[:, cols] + 1, edge[:, cols + 1]
-        if lo == 0 and e.min() < 16:          # the first bytes have no 16-byte window before them
-            odd_first = e < 16
-            e = np.where(odd_first, 16, e)
-        else:
-            odd_first = None
-        # Columns of one character (tracking states) are read straight; the others are decoded.
-        short = ((e - s) == 1).all(0) if odd_first is None else np.zeros(len(cols), bool)
-        values = np.empty(s.shape)
-        odd = np.zeros(s.shape, bool)
-        if short.any():
-            digit = b[s[:, short]] - np.uint8(48)
-            values[:, short] = digit
-            odd[:, short] = digit > 9
-        if not short.all():
-            general = ~short
-            v, o = _decode(b, words, s[:, general].ravel(), e[:, general].ravel())
-            values[:, general] = v.reshape(hi - lo, -1)
-            odd[:, general] = o.reshape(hi - lo, -1)
-        if odd_first is not None:
-            odd |= odd_first
-            e = edge[:, cols + 1]
-        if forced is not None:
-            odd |= forced[lo:hi]
-        if odd.any():
-            for r, k in zip(*np.nonzero(odd)):
-                field = text[s[r, k]:e[r, k]]
-                try:
-                    values[r, k] = float(field) if field.strip() == field and field else np.nan
-                except ValueError:
-                    return None
-                if not field or values[r, k] != values[r, k]:
-                    return None
-        out[lo:hi] = values
-    return out
-
-
-#: More exponents than this (a file written in scientific notation): read another way.
-_MAX_EXPONENTS = 50_000
-
-
-def _exponent_fields(text: bytes, lines: np.ndarray, grid: np.ndarray, columns: list[int]):
-    """(n, len(columns)) True for the wanted fields written with an exponent or a plus sign
-    (``float`` reads those), None when there are none, False when there are too many."""
-    found: list[int] = []
-    for char in (b"e", b"E", b"+"):
-        at = text.find(char)
-        while at >= 0:
-            found.append(at)
-            if len(found) > _MAX_EXPONENTS:
-                return False
-            at = text.find(char, at + 1)
-    if not found:
-        return None
-    where = np.array(found)
-    rows = np.searchsorted(lines, where)
-    fields = (grid[rows] < where[:, None]).sum(1)
-    forced = np.zeros((len(lines), len(columns)), bool)
-    index = {c: k for k, c in enumerate(columns)}
-    for row, field in zip(rows.tolist(), fields.tolist()):
-        if field in index:
-            forced[row, index[field]] = True
-    return forced
+    # Field c lies between separators c - 1 and c (the line's start before the first, its end after the last).
+    s = grid[:, np.maximum(cols - 1, 0)] + 1
+    s[:, cols == 0] = starts[:, None]
+    e = grid[:, np.minimum(cols, per - 1)]
+    e[:, cols == per] = lines[:, None]
+    # The first bytes of the text have no 16-byte window before them: such fields go to float.
+    first = e < 16 if lo == 0 else None
+    # Columns of one character (tracking states) are read straight; the others are decoded.
+    short = ((e - s) == 1).all(0)
+    values = np.empty(s.shape)
+    odd = np.zeros(s.shape, bool)
+    # Usually the one-character columns come last: slices then, not gathers.
+    split = len(cols) - int(short.sum())
+    if short[split:].all():
+        general: slice | np.ndarray = slice(0, split)
+        single: slice | np.ndarray = slice(split, None)
+    else:
+        general, single = ~short, short
+    if split < len(cols):
+        digit = b[s[:, single]] - np.uint8(48)
+        values[:, single] = digit
+        odd[:, single] = digit > 9
+    if split:
+        start, stop = s[:, general].ravel(), e[:, general].ravel()
+        if first is not None:
+            stop = np.maximum(stop, 16)
+        value, bad = np.empty(len(start)), np.empty(len(start), bool)
+        for at in range(0, len(start), _CHUNK):
+            cut = slice(at, at + _CHUNK)
+            value[cut], bad[cut] = _decode(b, words, start[cut], stop[cut])
+        values[:, general] = value.reshape(n, -1)
+        odd[:, general] = bad.reshape(n, -1)
+    if first is not None:
+        odd |= first & ~short
+    if odd.any():
+        for r, k in zip(*np.nonzero(odd)):
+            field = text[s[r, k]:e[r, k]]
+            try:
+                values[r, k] = float(field) if field.strip() == field and field else np.nan
+            except ValueError:
+                return None
+            if not field or values[r, k] != values[r, k]:
+                return None
+    return values
