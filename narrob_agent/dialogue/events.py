@@ -10,12 +10,13 @@ every turn, so a new process resumes a conversation where it stopped.
 from __future__ import annotations
 
 import contextlib
+import copy
 import fcntl
 import json
 import os
 import re
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 from narrob_agent.errors import NarrobError
@@ -35,7 +36,23 @@ class Event:
         return type(self).__name__
 
     def to_json(self) -> dict:
-        return {"event": self.kind, **asdict(self)}
+        # Not asdict(): it deep-copies every value and runs for each event of every turn's
+        # log. The fields are strings, or an action's JSON-ready dict (copied).
+        out: dict = {"event": self.kind}
+        for name in _field_names(type(self)):
+            value = getattr(self, name)
+            out[name] = value if isinstance(value, str) else copy.deepcopy(value)
+        return out
+
+
+_FIELDS: dict[type, tuple[str, ...]] = {}
+
+
+def _field_names(cls: type) -> tuple[str, ...]:
+    names = _FIELDS.get(cls)
+    if names is None:
+        names = _FIELDS[cls] = tuple(f.name for f in fields(cls))
+    return names
 
 
 @dataclass(frozen=True)

@@ -107,3 +107,23 @@ def test_intent_scores_are_the_fitted_vectorizers_scores():
         assert int(got.argmax()) == int(expected.argmax()), text
         compared += 1
     assert compared > 200
+
+
+def test_events_are_written_as_dataclasses_asdict_writes_them():
+    """The session log's lines: every event kind, as ``{"event": kind, **asdict(event)}``."""
+    import dataclasses
+
+    from narrob_agent.dialogue import events as ev
+
+    samples = [ev.UserSaid("tell me a story"), ev.OutcomeReported("recording stopped"),
+               ev.RuleMatched("social.aiml:3", "global", "HELLO"), ev.PredicateSet("name", "Lily"),
+               ev.BotSaid("Hello!"), ev.ActionRequested({"action": "PerformGesture", "gesture": "wave", "n": 2}),
+               ev.Failure("KeyError: 'x'")]
+    assert {type(e).__name__ for e in samples} == set(ev.EVENTS)
+    for event in samples:
+        written = event.to_json()
+        assert written == {"event": event.kind, **dataclasses.asdict(event)}
+        assert ev.event_from_json(written) == event
+    action = samples[5]
+    action.to_json()["action"]["gesture"] = "changed"  # the caller's copy, not the event's
+    assert action.action["gesture"] == "wave"
