@@ -160,10 +160,11 @@ def test_pause_and_resume_go_on_from_the_sentence(robot, kb, story_annotator):
     teller.subscribe(pause_in_sentence_one)
     teller.tell(SHORT)
     assert paused.wait(120)
-    for _ in range(200):  # the storyteller's thread settles the robot, then waits
-        if teller.state == "paused" and _at_rest(robot):
+    for _ in range(200):  # the storyteller's thread settles the robot (legs too), then waits
+        before = robot.time
+        threading.Event().wait(0.05)
+        if teller.state == "paused" and _at_rest(robot) and robot.time == before:
             break
-        threading.Event().wait(0.02)
     assert teller.state == "paused" and _at_rest(robot)
     t = robot.time
     threading.Event().wait(0.2)

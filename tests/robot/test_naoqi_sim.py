@@ -200,8 +200,9 @@ def test_eye_colours(sim):
     assert sim.inspect.ledColor("ChestLeds") == pytest.approx([0.0, 0.0, 1.0])
 
 
-def test_a_short_story_told_through_alanimatedspeech(sim):
-    from narrob_agent.naoqi.story import tell_animated
+def test_annotated_naoqi_text_through_alanimatedspeech(sim):
+    """`narrob annotate --format naoqi` lines said by the simulator's ALAnimatedSpeech, as a NAOqi
+    script would send them (stories themselves go through the storyteller: below)."""
     from narrob_agent.narrate.formats import to_naoqi
 
     annotations = _annotated([
@@ -224,17 +225,16 @@ def test_a_short_story_told_through_alanimatedspeech(sim):
     with NaoqiRobot(sim.url, max_speed=1.0) as robot:
         thread.start()
         t0 = time.monotonic()
-        told = tell_animated(robot, annotations, animations={g: wave for g in gestures})
+        lines = to_naoqi(annotations, animations={g: wave for g in gestures}).splitlines()
+        for line in lines:
+            robot.say(line, animated=True)
         elapsed = time.monotonic() - t0
         sampler_done.set()
         thread.join()
-    assert told == len(annotations) == 2
+    assert len(lines) == len(annotations) == 2
     spoken = sim.inspect.spoken()[heard_before:]
     assert spoken[0].startswith("Hello") and "cried all night" in spoken[-1]
     assert not any("\\" in s or "^" in s for s in spoken)  # tags and instructions are not said
-    from narrob_agent.narrate.expression import EXPRESSIONS
-
-    assert sim.inspect.ledColor("FaceLeds") == pytest.approx(EXPRESSIONS["sadness"][0])  # the last mood's eyes
     assert min(elbow) < -0.8  # the wave's arm went out while the story was told (rest: -0.14)
     assert elapsed > 3.0  # say returns when the speech (and the waited-for animation) would end
 
