@@ -50,6 +50,43 @@ def _window_lines(times: np.ndarray, vals: np.ndarray, rows: np.ndarray, lo: np.
     out = np.zeros((len(rows), vals.shape[1]))
     if width == 0:
         return out
+    # Rows whose windows are full and consecutive (all but the first few) work on slices:
+    # one (rows,) array per place in the window, no gathers and no reductions along rows.
+    full = np.flatnonzero(cnt == width)
+    if len(full) and full[-1] - full[0] == len(full) - 1 and hi[full[-1]] - hi[full[0]] == len(full) - 1 \
+            and rows[full[-1]] - rows[full[0]] == len(full) - 1:
+        a, b = int(full[0]), int(full[-1]) + 1
+        first, m, at = int(hi[a]) - width, b - a, int(rows[a])
+        here = times[at:at + m]
+        d = [times[first + j:first + j + m] - here for j in range(width)]
+        tsum = d[0]
+        for j in range(1, width):
+            tsum = tsum + d[j]
+        tm = tsum / width
+        dc = [dj - tm for dj in d]
+        var = dc[0] * dc[0]
+        for j in range(1, width):
+            var = var + dc[j] * dc[j]
+        big = var > 1e-18
+        with np.errstate(invalid="ignore", divide="ignore"):
+            for j in range(width):
+                weight = 1.0 / width + np.where(big, dc[j] * (0.0 - tm) / var, 0.0)
+                out[a:b] += weight[:, None] * vals[first + j:first + j + m]
+        rest = np.r_[0:a, b:len(rows)]
+        if len(rest):
+            out[rest] = _window_lines_gathered(times, vals, rows[rest], lo[rest], hi[rest])
+        return out
+    return _window_lines_gathered(times, vals, rows, lo, hi)
+
+
+def _window_lines_gathered(times: np.ndarray, vals: np.ndarray, rows: np.ndarray, lo: np.ndarray,
+                           hi: np.ndarray) -> np.ndarray:
+    """:func:`_window_lines` for any windows, by gathering their samples."""
+    cnt = hi - lo
+    width = int(cnt.max()) if len(cnt) else 0
+    out = np.zeros((len(rows), vals.shape[1]))
+    if width == 0:
+        return out
     offsets = np.arange(width)
     cols = np.minimum(lo[:, None] + offsets, hi[:, None] - 1)      # the window's indices, padded
     used = offsets[None, :] < cnt[:, None]
@@ -59,21 +96,9 @@ def _window_lines(times: np.ndarray, vals: np.ndarray, rows: np.ndarray, lo: np.
     var = (dc * dc).sum(1)
     with np.errstate(invalid="ignore", divide="ignore"):
         slope_w = np.where(var[:, None] > 1e-18, dc * (0.0 - tm)[:, None] / var[:, None], 0.0)
-    weights = np.ascontiguousarray(np.where(used, 1.0 / cnt[:, None] + slope_w, 0.0).T)
-    # Rows whose windows are full and consecutive (all but the first few) read slices, not gathers.
-    full = np.flatnonzero(cnt == width)
-    if len(full) and np.all(np.diff(hi[full]) == 1) and np.all(np.diff(full) == 1):
-        a, b = int(full[0]), int(full[-1]) + 1
-        first = int(hi[a]) - width
-        tmp = np.empty((b - a, vals.shape[1]))
-        for j in range(width):
-            np.multiply(vals[first + j:first + j + b - a], weights[j, a:b, None], out=tmp)
-            out[a:b] += tmp
-        rest = np.r_[0:a, b:len(rows)]
-    else:
-        rest = np.arange(len(rows))
+    weights = np.where(used, 1.0 / cnt[:, None] + slope_w, 0.0)
     for j in range(width):
-        out[rest] += weights[j, rest, None] * vals[cols[rest, j]]
+        out += weights[:, j, None] * vals[cols[:, j]]
     return out
 
 
@@ -264,7 +289,11 @@ class LineOfBestFit:
         i = np.arange(2, n)  # sample i is checked against samples [i - k, i)
         dev = np.abs(vals[2:] - _window_lines(times, vals, i, np.maximum(i - self.k, 0), i))
         if self.group_size > 1:
-            dev = np.sqrt(np.square(dev).reshape(len(dev), -1, self.group_size).sum(-1))
+            square = dev * dev
+            total = square[:, 0::self.group_size]
+            for j in range(1, self.group_size):   # column slices: no reduction machinery
+                total = total + square[:, j::self.group_size]
+            dev = np.sqrt(total)
         # A margin keeps rounding differences between the two paths from mattering.
         flags[2:] = (dev > float(self.spike_threshold or 0.0) * 0.999).any(-1)
         return flags
