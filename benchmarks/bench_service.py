@@ -1,9 +1,14 @@
 """Benchmark of the service (``narrob serve``) and of annotation on a Dask cluster.
 
-1. 50 WebSocket clients at once on loopback, each sending dialogue turns that do not move the
-   robot ("hello", "what stories do you know?" ...): turn latency p50/p99 as the client sees it
-   (send to reply), paced like people (5 turns a second each) and flat out. The server runs in
-   its own process (``narrob serve --fast``, the simulated robot loaded), the clients in this one.
+1. 50 WebSocket clients at once on loopback, each sending dialogue turns ("hello", "what
+   stories do you know?" ...): turn latency p50/p99 as the client sees it (send to reply),
+   paced at 5 turns a second each (the headline), at a chat-like 1 turn a second each, and
+   flat out. Two of the six turns ("hello", "how are you?") express a mood, which aims the
+   robot's head: their p99 is given apart from the turns that move nothing. The server runs in
+   its own process (``narrob serve --fast``, the simulated robot loaded), the clients in this
+   one; the server's CPU time per turn is read from /proc (other work on the machine delays
+   turns but barely changes it). The same turns' CPU time inside ``Agent.handle`` is measured
+   in this process too.
 2. ``annotate_batch`` over the shared tales on a local Dask cluster of 2 workers against 2 local
    worker processes (``-j 2``): sentences per second, and whether the files are byte-identical.
 
@@ -47,7 +52,13 @@ def start_server(folder: Path, turn_rate: float) -> tuple[subprocess.Popen, str]
     raise SystemExit(f"the service did not start: {proc.stderr.read()}")
 
 
-async def client(url: str, k: int, turns: int, pace_s: float, out: list[float], errors: list[str],
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU seconds of process ``pid`` so far (Linux /proc)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+async def client(url: str, k: int, turns: int, pace_s: float, out: list[tuple[float, bool]], errors: list[str],
                  agent_ms: list[float]) -> None:
     import websockets
 
@@ -62,7 +73,7 @@ async def client(url: str, k: int, turns: int, pace_s: float, out: list[float], 
                 msg = json.loads(await ws.recv())
                 if msg.get("id") == n and msg["type"] in ("turn", "error"):
                     break
-            out.append((time.perf_counter() - t0) * 1000)
+            out.append(((time.perf_counter() - t0) * 1000, bool(msg.get("actions"))))
             if msg["type"] == "error":
                 errors.append(msg["error"])
             else:
@@ -70,18 +81,26 @@ async def client(url: str, k: int, turns: int, pace_s: float, out: list[float], 
             await asyncio.sleep(max(0.0, pace_s - (time.perf_counter() - t0)))
 
 
-async def load(url: str, clients: int, turns: int, pace_s: float) -> dict:
-    latencies: list[float] = []
+async def load(url: str, clients: int, turns: int, pace_s: float, pid: int | None = None) -> dict:
+    latencies: list[tuple[float, bool]] = []
     errors: list[str] = []
     agent_ms: list[float] = []
+    cpu0 = cpu_seconds(pid) if pid is not None else 0.0
     t0 = time.perf_counter()
     await asyncio.wait_for(asyncio.gather(*(client(url, k, turns, pace_s, latencies, errors, agent_ms)
                                             for k in range(clients))), timeout=600)
     wall = time.perf_counter() - t0
-    lat = np.array(latencies)
+    cpu = cpu_seconds(pid) - cpu0 if pid is not None else float("nan")
+    lat = np.array([ms for ms, _moved in latencies])
+    still = np.array([ms for ms, moved in latencies if not moved])
     return {"turns": len(lat), "errors": len(errors), "wall_s": wall, "p50": float(np.percentile(lat, 50)),
             "p99": float(np.percentile(lat, 99)), "max": float(lat.max()), "rate": len(lat) / wall,
+            "still_p99": float(np.percentile(still, 99)), "server_cpu_ms": cpu * 1000 / len(lat),
             "agent_p50": float(np.percentile(agent_ms, 50)), "agent_p99": float(np.percentile(agent_ms, 99))}
+
+
+#: (label, seconds between one client's turns, turns per client: None for --turns).
+RUNS = (("paced, 5 turns/s each", 0.2, None), ("chat-like, 1 turn/s each", 1.0, 20), ("flat out", 0.0, None))
 
 
 def bench_turns(clients: int, turns: int) -> list[list]:
@@ -90,14 +109,43 @@ def bench_turns(clients: int, turns: int) -> list[list]:
         proc, url = start_server(Path(tmp), turn_rate=1000.0)
         try:
             asyncio.run(load(url, 2, 5, 0.0))  # warm-up: the first turns load the dialogue's parts
-            for label, pace in (("paced, 5 turns/s each", 0.2), ("flat out", 0.0)):
-                r = asyncio.run(load(url, clients, turns, pace))
+            for label, pace, count in RUNS:
+                load_avg = os.getloadavg()[0]
+                r = asyncio.run(load(url, clients, count or turns, pace, proc.pid))
                 rows.append([label, clients, r["turns"], r["errors"], f"{r['rate']:.0f}", f"{r['p50']:.2f}",
-                             f"{r['p99']:.2f}", f"{r['max']:.1f}", f"{r['agent_p50']:.2f}", f"{r['agent_p99']:.2f}"])
+                             f"{r['p99']:.2f}", f"{r['still_p99']:.2f}", f"{r['max']:.1f}", f"{r['agent_p50']:.2f}",
+                             f"{r['agent_p99']:.2f}", f"{r['server_cpu_ms']:.2f}", f"{load_avg:.1f}"])
                 print(label, r, flush=True)
         finally:
             proc.terminate()
             proc.wait(30)
+    return rows
+
+
+def bench_agent_cpu(clients: int, turns: int) -> list[list]:
+    """CPU time of ``Agent.handle`` for the same turns in this process (thread_time: what a
+    turn costs, whoever else runs on the machine), the simulated robot on the fast clock."""
+    from narrob_agent.agent import build_agent
+
+    with tempfile.TemporaryDirectory() as tmp:
+        agent = build_agent(Path(tmp) / "kb", sessions_dir=Path(tmp) / "sessions", robot="sim", realtime=False)
+        try:
+            for n in range(10):
+                agent.handle("warm-up", TURNS[n % len(TURNS)])
+            cpu: list[tuple[float, bool]] = []
+            for n in range(turns):
+                for k in range(clients):
+                    c0 = time.thread_time()
+                    turn = agent.handle(f"bench-{k}", TURNS[(k + n) % len(TURNS)])
+                    cpu.append(((time.thread_time() - c0) * 1000, bool(turn.actions)))
+        finally:
+            agent.close()
+    rows = []
+    for label, values in (("all turns", [ms for ms, _m in cpu]), ("turns that move nothing", [ms for ms, m in cpu if not m]),
+                          ("turns that aim the head", [ms for ms, m in cpu if m])):
+        rows.append([label, len(values), f"{np.percentile(values, 50):.2f}", f"{np.percentile(values, 99):.2f}",
+                     f"{max(values):.2f}"])
+        print(rows[-1], flush=True)
     return rows
 
 
@@ -133,16 +181,26 @@ def main() -> None:
     os.environ.setdefault("MUJOCO_GL", "egl")
     load_avg = os.getloadavg()[0]
     rows = bench_turns(args.clients, args.turns)
+    cpu_rows = bench_agent_cpu(args.clients, args.turns)
     body = [f"`narrob serve --fast` in its own process (the simulated robot loaded), {args.clients} WebSocket "
-            f"clients in one asyncio process on loopback, {args.turns} turns each that do not move the robot "
-            f"({', '.join(repr(t) for t in TURNS)}); latency is the client's, send to reply. The turn-rate limit "
-            "was raised for the flat-out run (`--turn-rate 1000`). Load average when it started: "
-            f"{load_avg:.1f} (other work was running on this 2-core machine: numbers under load).",
+            f"clients in one asyncio process on loopback, {args.turns} turns each (20 at the chat-like pace) of "
+            f"{', '.join(repr(t) for t in TURNS)}; latency is the client's, send to reply. 'hello' and 'how are "
+            "you?' express a mood, which aims the robot's head (0.3 s of simulated motion): the 'p99 ms, "
+            "nothing moved' column leaves them out. 'in agent' is the server's time from handing the turn to "
+            "its thread pool to the answer (waits for the GIL and the kernel lock included); 'server CPU' is "
+            "the server process's CPU time (all threads) over the run divided by the turns. The turn-rate limit "
+            f"was raised (`--turn-rate 1000`). Load average at the start: {load_avg:.1f}, and per run in the "
+            "last column (a 2-core machine shared with six other engineers' tests: numbers under load).",
             "",
-            table(["run", "clients", "turns", "errors", "turns/s", "p50 ms", "p99 ms", "max ms",
-                   "in agent p50 ms", "in agent p99 ms"], rows),
+            table(["run", "clients", "turns", "errors", "turns/s", "p50 ms", "p99 ms", "p99 ms, nothing moved",
+                   "max ms", "in agent p50 ms", "in agent p99 ms", "server CPU ms/turn", "load"], rows),
             "",
-            f"Target: p99 under {TARGET_P99_MS:g} ms for turns without robot motion."]
+            f"Target: p99 under {TARGET_P99_MS:g} ms for turns without robot motion, at 5 turns/s each.",
+            "",
+            "CPU time inside `Agent.handle` for the same turns, in one process (thread_time, "
+            f"{args.clients} sessions interleaved):",
+            "",
+            table(["turns", "count", "p50 ms", "p99 ms", "max ms"], cpu_rows)]
     tales = shared_dir()
     if not args.skip_dask and tales is not None:
         files = sorted((tales / "data" / "stories").glob("*.txt"))
