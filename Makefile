@@ -10,9 +10,11 @@ setup:
 run: setup
 	@if [ -t 0 ] && [ -t 1 ]; then $(PY) -m narrob_agent chat; else $(PY) -m narrob_agent demo; fi
 
-# One test process: with two (PYTEST_ARGS=-n 2, 219 s) two rendering tests were flaky.
+# Two test processes (pytest-xdist), a file at a time so a file's module fixtures are built
+# once, the longest files first (tests/conftest.py). TEST_WORKERS=0: all in this process.
+TEST_WORKERS ?= 2
 test: setup
-	@$(PY) -m pytest -q -p no:cacheprovider $(PYTEST_ARGS)
+	@$(PY) -m pytest -q -p no:cacheprovider -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder $(PYTEST_ARGS)
 
 # Lint and types (configured in pyproject.toml); CI runs it before the tests.
 check: setup
