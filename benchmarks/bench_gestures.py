@@ -78,7 +78,10 @@ def _map_command(shared: Path, reps: int) -> list:
     writing) on the six real recordings ``reps`` times over, in a temporary folder.
 
     The best of three runs, by wall time and by CPU time (user + system of the child): on a
-    shared machine the CPU time is the steadier figure; the load average is reported too."""
+    shared machine the CPU time is the steadier figure; the load average is reported too.
+    The child keeps its bytecode in the temporary folder (an untimed first run writes it), as
+    an installed package has it: with PYTHONDONTWRITEBYTECODE set, as on the development
+    machines, every start would compile the whole package from source."""
     import resource
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -88,10 +91,13 @@ def _map_command(shared: Path, reps: int) -> list:
         frames = sum(part.count("\n") + 1 for part in parts) * reps
         cmd = [sys.executable, "-c", "from narrob_agent.cli import main; main()",
                "map", "--source", f"kinect2:{csv}", "-o", str(out)]
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+        env["PYTHONPYCACHEPREFIX"] = str(Path(tmp) / "bytecode")
+        subprocess.run(cmd, check=True, capture_output=True, env=env)
         walls, cpus = [], []
         for _ in range(3):
             before = resource.getrusage(resource.RUSAGE_CHILDREN)
-            walls.append(_timed(lambda: subprocess.run(cmd, check=True, capture_output=True)))
+            walls.append(_timed(lambda: subprocess.run(cmd, check=True, capture_output=True, env=env)))
             after = resource.getrusage(resource.RUSAGE_CHILDREN)
             cpus.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
     load = os.getloadavg()[0]
@@ -150,12 +156,21 @@ def main() -> None:
                              [[stream["frames"], f"{stream['wall_s']:.2f} s", f"{stream['fps']:.1f}",
                                f"{stream['p50']:.3f} ms", f"{stream['p99']:.3f} ms", f"{stream['max']:.3f} ms"]]))
     body += ("\n\n`map_frames` is the vectorised mapping. The whole pipeline adds despiking, holding, "
-             "smoothing, the mirror and the limits, all vectorised: only the few frames around a rejected "
-             "spike are cleaned one by one, and the velocity limiter redoes only the frames whose "
-             "predecessor changed until nothing changes. The `narrob map` row is the command as a user "
-             "runs it, text parsing and writing included; it is timed by wall clock and by the child's CPU "
-             f"time, the steadier figure on a shared machine (load average {os.getloadavg()[0]:.1f} when "
-             "this ran: 8 jobs on 2 cores, so every figure here is below what a quiet machine gives).")
+             "smoothing, the mirror and the limits, all vectorised: the stretches around rejected spikes are "
+             "cleaned all in step (one sample of every stretch at a time), and the velocity limiter redoes only "
+             "the frames whose predecessor changed until nothing changes. The `narrob map` row is the command as "
+             "a user runs it: Python's start, the Kinect text read by the vectorised number reader "
+             "(`gestures/textnum.py`), the pipeline and the JSON lines written; timed by wall clock and by the "
+             "child's CPU time, the steadier figure on a shared machine (load average "
+             f"{os.getloadavg()[0]:.1f} when this ran, on 2 cores shared by 7 engineers' jobs, so every figure "
+             "here is below what a quiet machine gives). The child keeps its bytecode (as an installed package "
+             "does); this machine's PYTHONDONTWRITEBYTECODE would otherwise recompile the package at every start.")
+    body += ("\n\nBefore issue 15.4's rework (this section on 2026-12-16 06:37, load 10.6): the whole pipeline on "
+             "the real recordings x100 36,397 frames/s; the `narrob map` row 10,736 ms wall, 3,112 ms CPU "
+             "(9,780 wall, 33,742 CPU frames/s). Counted in instructions, which load does not change "
+             "(valgrind, `narrob map` on the six recordings 10 times over, 10,500 frames, bytecode cached): "
+             "1,995 million before, 1,238 million after, of which 564 million are Python's and `narrob`'s "
+             "start (`narrob --help`): the map's own work went from 1,432 to 675 million (2.1 times fewer).")
     body += ("\n\nLatency: from a frame read off the pipe to its three joint-group commands given to the "
              "robot (mapping, despike, smoothing, mirror, limits, `set_targets`); physics stepping and "
              "rendering excluded. Targets: batch at least 100,000 frames/s, streaming p99 under 2 ms.")

@@ -92,7 +92,8 @@ def _angle_words(angles: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
 
 def _rows_bytes(t_chars: np.ndarray, ok: np.ndarray, signs: np.ndarray, words: np.ndarray) -> bytes:
     """The JSON lines from their parts: rows copied from one template line, the numbers
-    stored into their places, then the 0 bytes (no sign, the fifth letter of "true") taken out."""
+    stored into their places, then the 0 bytes (no sign, the fifth letter of "true") taken out
+    (``bytes.replace`` copies the runs between them, quicker than ``translate`` byte by byte)."""
     n, width = t_chars.shape
     template, places = bytearray(b'{"t_s": '), []
     t_at = len(template)
@@ -113,7 +114,7 @@ def _rows_bytes(t_chars: np.ndarray, ok: np.ndarray, signs: np.ndarray, words: n
     for j, at in enumerate(places):
         table[:, at] = signs[:, j]
         np.ndarray((n,), "<u8", buffer=buffer, offset=at + 1, strides=(size,))[:] = words[:, j]
-    return bytes(buffer).translate(None, b"\0")
+    return bytes(buffer).replace(b"\0", b"")
 
 
 def commands_jsonl(times_s: np.ndarray, angles_rad: np.ndarray, tracked: np.ndarray) -> bytes:
