@@ -190,12 +190,13 @@ def _block(b: np.ndarray, words: np.ndarray, text: bytes, lo: int, hi: int, sep:
     if first is not None:
         odd |= first & ~short
     if odd.any():
-        for r, k in zip(*np.nonzero(odd)):
-            field = text[s[r, k]:e[r, k]]
-            try:
-                values[r, k] = float(field) if field.strip() == field and field else np.nan
-            except ValueError:
-                return None
-            if not field or values[r, k] != values[r, k]:
-                return None
+        # The few fields float reads (an exponent, many digits); an empty one or any other
+        # text is not a number: the caller's slower reader names the line.
+        firsts, lasts = s[odd].tolist(), e[odd].tolist()
+        if any(a >= z for a, z in zip(firsts, lasts)):
+            return None
+        try:
+            values[odd] = [float(text[a:z]) for a, z in zip(firsts, lasts)]
+        except ValueError:
+            return None
     return values
