@@ -44,3 +44,17 @@ def test_irregular_text_is_declined():
     assert delimited_columns(good, b",", [0, 1, 2], 4) is None          # not the width asked for
     long = b"1," + b"1" * 30 + b",3\n"                                   # more than 15 digits: float reads it
     assert delimited_columns(long, b",", [1], 3).tolist() == [[float("1" * 30)]]
+
+
+def test_real_kinect_v2_recordings_read_as_the_line_by_line_reader_reads_them(shared_dir):
+    from narrob_agent.gestures import open_source
+    from narrob_agent.gestures.skeleton import stack_frames
+    from narrob_agent.gestures.sources import KINECT2_INDEX, _regular_rows
+
+    files = sorted((shared_dir / "data" / "kinect2-labanotation").glob("*.csv"))
+    assert files
+    for path in files:
+        assert _regular_rows(path.read_bytes(), ",", 25, KINECT2_INDEX) is not None   # the quick path took it
+        fast = open_source(f"kinect2:{path}", keep_untracked=True).arrays()
+        slow = stack_frames(open_source(f"kinect2:{path}", keep_untracked=True))
+        assert len(fast[0]) > 100 and all(np.array_equal(a, b) for a, b in zip(fast, slow)), path.name
