@@ -25,6 +25,7 @@ tell on the wall clock here: 3 to 8 minutes each).
 from __future__ import annotations
 
 import argparse
+import bisect
 import os
 import re
 import shutil
@@ -120,13 +121,14 @@ def video_row(title, annotations, kb, folder: Path) -> dict:
     return {"path": "video", "story": title, "sentences": len(annotations), "gestures": len(gestures),
             "two_in_a_sentence": sum(1 for n in per.values() if n >= 2), "max_per_sentence": max(per.values(), default=0),
             "silent_hold_s": silent_hold(voice, gestures, pauses, tl.duration_s), "story_s": tl.duration_s,
+            "word_offset_median_s": 0.0, "word_offset_max_s": 0.0,
             "timeline_s": tl.duration_s, "peak_speed_share": float("nan"), "moving_share": float("nan")}
 
 
 def _tell_live(teller, prepared, voice: TimedVoice, sample=None) -> dict:
     """Tell ``prepared`` on the wall clock; the voice's spans and the gestures' spans (s from
     the story's start)."""
-    from narrob_agent.narrate.sequencer import SpeechCue
+    from narrob_agent.narrate.sequencer import GestureCue, SpeechCue
 
     events: list[tuple[float, object]] = []
     teller.subscribe(lambda e: events.append((time.perf_counter(), e)))
@@ -141,9 +143,11 @@ def _tell_live(teller, prepared, voice: TimedVoice, sample=None) -> dict:
         raise SystemExit(f"the story failed: {failed[0]}")
     gestures, open_ = [], None
     per: Counter = Counter()
+    starts = []
     for t, e in events:
         if e.kind == "gesture_started":
             open_ = t - t0
+            starts.append(open_)
             per[e.index] += 1
         elif e.kind == "gesture_ended" and open_ is not None:
             gestures.append((open_, t - t0))
@@ -152,7 +156,22 @@ def _tell_live(teller, prepared, voice: TimedVoice, sample=None) -> dict:
     gaps = _gaps(prepared.timeline)
     pauses = [(s[1], s[1] + gap) for s, gap in zip(spans, gaps)]
     said = len(spans) == len(prepared.timeline.of(SpeechCue))
-    return {"gestures": len(gestures), "two_in_a_sentence": sum(1 for n in per.values() if n >= 2),
+    # Each gesture against its word as heard: the word's share of its utterance's characters
+    # (the sequencer's model) of how long the voice really took to say it, from when it began;
+    # the gesture should start lead_s before that word.
+    cues = prepared.timeline.of(SpeechCue)
+    lead = teller.config.lead_s
+    offsets = []
+    if said:
+        begins = [c.start_s for c in cues]
+        for cue, started in zip(prepared.timeline.of(GestureCue), starts):
+            u = max(bisect.bisect_right(begins, cue.start_s + 1e-9) - 1, 0)
+            share = min(max((cue.start_s + lead - cues[u].start_s) / max(cues[u].duration_s, 1e-6), 0.0), 1.0)
+            heard = spans[u][0] + share * (spans[u][1] - spans[u][0])
+            offsets.append(abs(started - max(heard - lead, spans[u][0])))
+    return {"word_offset_median_s": float(np.median(offsets)) if offsets else float("nan"),
+            "word_offset_max_s": float(np.max(offsets)) if offsets else float("nan"),
+            "gestures": len(gestures), "two_in_a_sentence": sum(1 for n in per.values() if n >= 2),
             "max_per_sentence": max(per.values(), default=0),
             "silent_hold_s": silent_hold(spans, gestures, pauses, end - t0), "story_s": end - t0,
             "timeline_s": prepared.timeline.duration_s, "utterances_said": said}
@@ -299,7 +318,9 @@ def main() -> None:
                     rows.append(row)
                     print(f"{row['path']:24s} {title[:28]:28s}: {row['sentences']} sentences, {row['gestures']} "
                           f"gestures ({row['two_in_a_sentence']} sentences with two), silent holds "
-                          f"{row['silent_hold_s']:.1f} s, told in {row['story_s']:.1f} s (timeline "
+                          f"{row['silent_hold_s']:.1f} s, gesture vs its word as heard: median "
+                          f"{row['word_offset_median_s']:.2f} s, max {row['word_offset_max_s']:.2f} s, "
+                          f"told in {row['story_s']:.1f} s (timeline "
                           f"{row['timeline_s']:.1f} s), peak joint speed {row['peak_speed_share']:.0%} of its "
                           f"limit, moving {row['moving_share']:.0%} of the time"
                           + (f", {row['eye_colours']} eye colours" if "eye_colours" in row else ""), flush=True)
@@ -310,10 +331,13 @@ def main() -> None:
     print(f"{machine()}; load average {load:.1f}")
     if args.no_write:
         return
-    body = table(["path", "story", "sentences", "gestures", "sentences with two", "silent holds", "told in",
-                  "timeline", "peak joint speed / limit", "moving"],
+    body = table(["path", "story", "sentences", "gestures", "sentences with two", "silent holds",
+                  "gesture start vs its word heard (median / max)", "told in", "timeline",
+                  "peak joint speed / limit", "moving"],
                  [[r["path"], r["story"], r["sentences"], r["gestures"], r["two_in_a_sentence"],
-                   f"{r['silent_hold_s']:.1f} s", f"{r['story_s']:.1f} s", f"{r['timeline_s']:.1f} s",
+                   f"{r['silent_hold_s']:.1f} s",
+                   f"{r['word_offset_median_s']:.2f} / {r['word_offset_max_s']:.2f} s",
+                   f"{r['story_s']:.1f} s", f"{r['timeline_s']:.1f} s",
                    "-" if r["peak_speed_share"] != r["peak_speed_share"] else f"{r['peak_speed_share']:.0%}",
                    "-" if r["moving_share"] != r["moving_share"] else f"{r['moving_share']:.0%}"] for r in rows])
     write_section("live", "Telling a story live (voice on the wall clock, SimPepper and NAOqi) against the video",
