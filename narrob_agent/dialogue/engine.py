@@ -25,6 +25,7 @@ logged, recorded as a ``Failure`` event, and the user gets a fallback reply.
 from __future__ import annotations
 
 import logging
+import re
 import threading
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -73,6 +74,21 @@ class TurnResult:
     actions: tuple[Action, ...]
     state: str
     understood: bool = True
+
+
+def one_answer(said: list[tuple[str, bool]]) -> tuple[list[str], bool]:
+    """The replies of a turn's sentences made into one answer: a fallback is dropped when
+    another sentence was understood ("Good morning. Could you maybe ..." is no apology), and
+    only the last sentence's reply may end with a question (an earlier "What is your name?"
+    is dropped before "Which story would you like?" or a story). Returns (replies, understood)."""
+    kept = [(r, ok) for r, ok in said if ok] if any(ok for _r, ok in said) else said
+    out: list[str] = []
+    for i, (reply, _ok) in enumerate(kept):
+        if i < len(kept) - 1:  # a later sentence was answered (a story started has no reply yet)
+            reply = re.sub(r"(?:\s*[^.!?]*\?)+\s*$", "", reply).strip()
+        if reply and (not out or out[-1] != reply):
+            out.append(reply)
+    return out, all(ok for _r, ok in kept) if kept else True
 
 
 def default_aiml_dir() -> Path:
@@ -208,13 +224,13 @@ class DialogueEngine:
             k = self.kernel
             with k.lock:
                 try:
+                    said: list[tuple[str, bool]] = []
                     for part in parts:
                         answer, ok = self._answer(session_id, kind, part)
-                        understood = understood and ok
                         new.extend(answer.ctx.events)
                         actions.extend(answer.ctx.actions)
-                        if answer.reply and (not replies or replies[-1] != answer.reply):
-                            replies.append(answer.reply)
+                        said.append((answer.reply, ok))
+                    replies, understood = one_answer(said)
                     if not replies and kind == "input" and text and \
                             not any(e.kind == "RuleMatched" for e in new):
                         replies.append(NO_MATCH_REPLY)

@@ -220,12 +220,18 @@ class StoryProfile:
             tokens = [w.lower() for w in _WORD.findall(sent)]
             if not words & set(tokens):
                 continue
-            after = tokens[tokens.index(next(t for t in tokens if t in words)) + 1:]
-            if i + 1 < len(self.sentences):
+            at = tokens.index(next(t for t in tokens if t in words))
+            after = tokens[at + 1:]
+            # The name as the sentence's subject ("Old Bram shook his head") says most: its
+            # pronoun in the same sentence counts three times. Elsewhere the next pronoun may
+            # be another character's ("the daughter of Old Bram. Every day she swept").
+            subject = at <= 1 or tokens[at - 1] in ("and", "said", "asked", "cried")
+            weight = 3 if subject else 1
+            if not subject and i + 1 < len(self.sentences):
                 after += [w.lower() for w in _WORD.findall(self.sentences[i + 1])][:6]
             for t in after:
                 if _PRONOUNS.get(t) in ("m", "f"):
-                    votes[_PRONOUNS[t]] += 1
+                    votes[_PRONOUNS[t]] += weight
                     break
         return votes.most_common(1)[0][0] if votes else ""
 

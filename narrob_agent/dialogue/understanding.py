@@ -25,6 +25,7 @@ from narrob_agent.dialogue import names as _names
 from narrob_agent.dialogue.discourse import Discourse, Lexicon
 from narrob_agent.dialogue.intents import Guess, IntentMatcher, read_intents
 from narrob_agent.dialogue.normalise import Normaliser
+from narrob_agent.dialogue.rephrase import Rephraser
 
 log = logging.getLogger(__name__)
 
@@ -36,8 +37,9 @@ class Understanding:
     """Normaliser + names + discourse + intents (see the module docstring)."""
 
     def __init__(self, normaliser: Normaliser, discourse: Discourse | None = None,
-                 intents: IntentMatcher | None = None):
+                 intents: IntentMatcher | None = None, rephraser: Rephraser | None = None):
         self.normaliser, self.discourse, self.intents = normaliser, discourse, intents
+        self.rephraser = rephraser
 
     @classmethod
     def build(cls, vocabulary: Iterable[str], lexicon: Iterable[tuple[str, str, str, str]] = (),
@@ -48,7 +50,7 @@ class Understanding:
         matcher = None
         if intents_file is not None and Path(intents_file).is_file():
             matcher = IntentMatcher(read_intents(intents_file))
-        return cls(normaliser, discourse, matcher)
+        return cls(normaliser, discourse, matcher, Rephraser(discourse.lexicon) if discourse else None)
 
     def readings(self, text: str, memory: Mapping[str, str], state: str = "global") -> list[str]:
         """The readings of one sentence to try, in order, without repeats."""
@@ -61,21 +63,30 @@ class Understanding:
                 out.append(reading)
 
         d = self.discourse
+        corrected = self.normaliser.correct(light)
+        # A request said the long way round, rewritten (rephrase.py): a confident frame first.
+        rephrased = self.rephraser.rewrite(corrected, memory, state) if self.rephraser else []
+        for r in rephrased:
+            if r.first:
+                add(r.text)
         add(d.resolve(light, memory) if d else light)
         add(light)
-        corrected = self.normaliser.correct(light)
         if corrected != light:
             corrected = self._named(corrected, state)
             add(d.resolve(corrected, memory) if d else corrected)
             add(corrected)
+        for r in rephrased:
+            if not r.first:
+                add(r.text)
         return out
 
     def _named(self, text: str, state: str) -> str:
         """A name introduced in ``text`` rewritten as "my name is NAME" (what follows the name
         dropped), or ``text`` itself."""
+        text = _names.fix_intro(text)  # "my naim is Zoe"
         low = text.lower()
         introduced = re.search(r"\b(my name is|my name's|my names|call me|i am called|i am|this is|"
-                               r"it is|its)\b", low)
+                               r"it is|its|i'm)\b", low)
         if introduced is None and state in NAME_STATES:
             introduced = re.search(r"\b(here)\b$", low)
             if introduced is not None:  # "mia here"
@@ -90,13 +101,18 @@ class Understanding:
         if introduced.group(1) in ("it is", "its", "this is") and state not in NAME_STATES:
             return text
         found = _names.extract(text)
+        if found is not None and not found.name and found.age and introduced.group(1) in ("i am", "i'm"):
+            return f"my age is {found.age}"  # "i am sixx", "im nine years old": an age, not a name
         if found is None or not found.name:
             return text
         prefix = text[:introduced.start()].strip()
         if prefix and re.fullmatch(r"(?i)(people|they|everyone|my friends|friends|everybody)[ ,!.]*", prefix):
             prefix = ""  # "people call me Jojo"
+        if prefix and re.fullmatch(r"(?i)(good (morning|afternoon|evening|day)|hi there|hello there)[ ,!.]*", prefix):
+            prefix = "hello"  # "Good afternoon, I am Mr. Okafor": greeted by name
         if prefix and not re.fullmatch(r"(?i)(hi|hello|hey|hiya|well|ok|okay|so|and)[ ,!.]*", prefix):
             return text
+
         return f"{prefix} my name is {found.name}".strip()
 
     def _known_request(self, text: str) -> bool:

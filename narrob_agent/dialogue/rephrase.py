@@ -1,0 +1,543 @@
+"""Requests said the long way round, rewritten as the request the S-AIML knows.
+
+Real users wrap a request in politeness, an addressee and fillers ("Okay, could you maybe
+tell the class the story about Mira please", "the kitten one pls", "do the cry one then")
+and ask about a story in words nobody wrote a pattern for ("What gestures will you use in
+the storm story?"). Listing such sentences never ends; instead each sentence is reduced by
+general rules:
+
+1. **Spans that carry no content are removed**: leading discourse words and the bot's name
+   ("okay", "right", "so", "NarRob"), politeness ("please", "pls", "could you maybe", "would
+   you be so kind as to", "i wonder if you could"), the addressee of a telling verb ("the
+   class", "my pupils", "us", "the children"; any noun phrase between the verb and a second
+   noun phrase), "to/for" + an audience, and trailing fillers ("then", "now", "again").
+2. **What is left is matched** against what the robot knows (:class:`~discourse.Lexicon`):
+   story titles and the names of their characters, places and things, fuzzily (rapidfuzz)
+   so that "the kiten one" still finds the kitten story; determiners, "one", "story",
+   "tale", "about", "with" around the title are frame words, not part of it.
+3. **A frame gives the canonical request**: a telling verb and a story give ``tell story
+   TITLE``; a showing verb and the rest give ``show me the X gesture``; a question word, a
+   story and a property word (gestures, moves; emotions, feelings; characters; places;
+   things; length; moral; ending) give that property's question (``which gestures does
+   TITLE use``); "and X?" / "what about X?" give ``tell me about X``, with X found by its
+   kind when no name matches ("the cat" -> Milo the kitten, by WordNet).
+
+:meth:`Rephraser.rewrite` returns the readings with whether each should be tried before the
+sentence as said (a confident frame) or only after it failed.
+"""
+
+from __future__ import annotations
+
+import logging
+import re
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+from narrob_agent.dialogue.discourse import Entry, Lexicon
+from narrob_agent.dialogue.normalise import english_frequencies
+
+
+log = logging.getLogger(__name__)
+
+#: Words that lead into a request and say nothing ("okay, so, please tell ...").
+LEAD = frozenset("ok okay right alright so well now um uh erm hmm and then hey oh yes yeah "
+                 "please pls plz kindly just dear also maybe perhaps".split())
+#: Politeness spans before the verb, as word sequences (longest first when matched).
+POLITE = tuple(sorted((tuple(p.split()) for p in (
+    "can you", "could you", "would you", "will you", "can u", "could u", "would u",
+    "would you mind", "would you be so kind as to", "would you be kind enough to",
+    "would you be able to", "could you possibly", "would it be possible to",
+    "would it be possible for you to", "is it possible to", "is it possible for you to",
+    "do you think you could", "i wonder if you could", "i was wondering if you could",
+    "i would like you to", "i would love you to", "i want you to", "we would like you to",
+    "we would love you to", "we want you to", "i would like to ask you to", "you can",
+    "you could", "why not", "why do not you", "how about you", "be so kind as to",
+    "do you mind", "would you like to", "do you want to", "go ahead and", "lets", "let us",
+    "if you could", "if you can", "try to", "are you able to", "you may")), key=len, reverse=True))
+#: Verbs that ask for a story, and those that ask for a gesture.
+TELL_VERBS = frozenset("tell read narrate recite share telling reading".split())
+HEAR_VERBS = frozenset("hear listen have".split())
+SHOW_VERBS = frozenset("show perform demonstrate make do".split())
+#: Who a story is told to: dropped after the verb or after "to" / "for".
+AUDIENCE = frozenset("me us them him her everyone everybody all class children kids pupils students "
+                     "group boys girls friends son daughter little ones young people you".split())
+_DET = frozenset("the a an this that these those my our your his her their some".split())
+#: Words around a title that only frame it ("the X one", "a story about X").
+FRAME = frozenset("the a an one story stories tale tales about of with called named titled "
+                  "where in on that this your please again more once then now too pls "
+                  "little bit first same".split())
+TRAILING = frozenset("then now please pls plz again thanks thank too ok okay maybe today "
+                     "instead first".split())
+#: Property words of a story question, in order of precedence, with the canonical request.
+PROPERTIES: tuple[tuple[frozenset[str], str], ...] = (
+    (frozenset("gesture gestures move moves movement movements motion motions action actions "
+               "sign signs body arms hands".split()), "which gestures does {} use"),
+    (frozenset("emotion emotions mood moods feeling feelings feel feels emotional tone "
+               "atmosphere scary frightening spooky sad happy funny cheerful gloomy".split()),
+     "what is the mood of {}"),
+    (frozenset("character characters people persons person animals heroes hero cast".split()),
+     "who are the characters in {}"),
+    (frozenset("place places setting settings location locations set".split()),
+     "what places are in {}"),
+    (frozenset("things objects items".split()), "what things are in {}"),
+    (frozenset("long length minutes sentences duration".split()), "how long is {}"),
+    (frozenset("moral lesson lessons message teach teaches".split()), "what is the moral of {}"),
+    (frozenset("end ending ends finish finishes".split()), "how does {} end"),
+)
+#: Story controls: (words, phrases, the request the telling state knows), first match wins.
+CONTROLS: tuple[tuple[frozenset[str], tuple[str, ...], str], ...] = (
+    (frozenset("slower slowly slow".split()), ("less fast", "too fast"), "slower"),
+    (frozenset("faster quicker quickly hurry".split()), ("speed up", "too slow"), "faster"),
+    (frozenset("restart".split()), ("start again", "start over", "from the beginning", "from the start",
+                                    "begin again"), "start again"),
+    (frozenset("rewind".split()), ("go back", "back a bit", "back a little", "say that again",
+                                   "repeat that", "repeat the"), "go back"),
+    (frozenset("skip".split()), ("next part", "move on"), "skip"),
+    (frozenset("continue resume".split()), ("go on", "carry on", "keep going", "keep reading",
+                                            "keep telling"), "go on"),
+    (frozenset("pause".split()), ("hold on", "hang on", "wait a", "one moment", "one sec", "a sec",
+                                  "a moment", "a minute", "a second"), "wait"),
+    (frozenset("halt".split()), ("stop the story", "stop now", "stop telling", "stop reading"), "stop"),
+)
+#: The story talked about last, as :meth:`Rephraser._story_in` returns it.
+LAST = "\x00last"
+#: Questions about the last story that the S-AIML asks of ``last_story`` itself.
+ON_LAST = {"who are the characters in {}": "who are the characters", "what places are in {}": "what places are there",
+           "what things are in {}": "what things are there"}
+_ANY_STORY = re.compile(r"\b(?:any|which|what|every|all|none) (?:of )?(?:your |the |my )?(?:story|stories|tale|tales)\b")
+_QUESTION = frozenset(
+
+"what which who whom where how does do did is are can could will would "
+                      "tell list name show".split())
+_WH = frozenset("what which who where how".split())
+_ELLIPSIS = re.compile(r"^(?:and what about|and how about|but what about|what about|how about|what of|"
+                       r"and also|ok and|okay and|and|but|also|now|so)\s+(.+?)\s*$")
+_PRONOUNS = frozenset("it this that he she him her they them its".split())
+#: States where the user answers a question of the robot's: never rewritten.
+_ANSWERING = frozenset(["recording", "labelling", "confirming", "label_exists", "confirm_delete",
+                        "offer_retry"])
+_WORD = re.compile(r"[a-z0-9]+(?:'[a-z]+)?")
+
+
+@dataclass(frozen=True)
+class Reading:
+    """A rewritten sentence; ``first`` when it should be tried before the sentence itself."""
+
+    text: str
+    first: bool
+
+
+#: "would you be so good as to", "could you be kind enough to": any adjective in the frame.
+_BE_SO = re.compile(r"^(?:(?:would|could|will|can) you |)be (?:so |as |very )?[a-z]+ (?:as to|enough to) ")
+
+
+def _strip_polite(words: list[str], bot: str) -> list[str]:
+    """Leading discourse words, the bot's name and politeness spans removed, repeatedly."""
+    changed = True
+    while changed and words:
+        changed = False
+        if words[0] in LEAD or words[0] == bot:
+            words = words[1:]
+            changed = True
+            continue
+        m = _BE_SO.match(" ".join(words) + " ")
+        if m:
+            words = (" ".join(words) + " ")[m.end():].split()
+            changed = True
+            continue
+        for span in POLITE:
+            if tuple(words[:len(span)]) == span:
+                words = words[len(span):]
+                changed = True
+                break
+    while words and (words[-1] in TRAILING or words[-1] == bot):
+        words = words[:-1]
+    # "please", "maybe", "just" inside the request say nothing either.
+    return [w for w in words if w not in ("please", "pls", "plz", "kindly", "maybe", "perhaps", "just",
+                                          "possibly", "quickly", "nicely")]
+
+
+def _drop_audience(words: list[str]) -> list[str]:
+    """The audience of the request: "to the class", "for my pupils", "for us" anywhere."""
+    out: list[str] = []
+    i = 0
+    while i < len(words):
+        if words[i] in ("to", "for") and i + 1 < len(words):
+            j = i + 1
+            while j < len(words) and words[j] in _DET | {"all", "of"}:
+                j += 1
+            k = j
+            while k < len(words) and words[k] in AUDIENCE | {"and", "little", "young", "whole"}:
+                k += 1
+            if k > j and (k == len(words) or words[k] not in ("story", "tale")):
+                i = k
+                continue
+        out.append(words[i])
+        i += 1
+    return out
+
+
+def _addressee(rest: list[str]) -> list[str]:
+    """What follows a telling verb without its indirect object: "the class the story about
+    Mira" -> "the story about Mira", "us a story" -> "a story", "me the storm one"."""
+    if rest and rest[0] in AUDIENCE - {"her", "him"}:
+        return rest[1:]
+    if rest and rest[0] in ("her", "him") and len(rest) > 1 and rest[1] in _DET | {"story", "something"}:
+        return rest[1:]
+    # A noun phrase followed by a second one that starts with a determiner is the addressee.
+    # A noun phrase followed by a second one that starts with a determiner is the addressee
+    # when its head is a person or group ("my year two class", "the children").
+    if rest and rest[0] in _DET:
+        for j in range(1, min(len(rest), 7)):
+            if rest[j] in ("the", "a", "an", "your", "that", "this", "one", "something", "another"):
+                if rest[j - 1] in AUDIENCE:
+                    return rest[j:]
+                break
+    return rest
+
+
+def load_wordnet() -> object:
+    """The NLTK WordNet reader (raises NarrobError when it is not set up)."""
+    from narrob_agent.wordnet import wordnet
+
+    return wordnet()
+
+
+class Rephraser:
+    """Rewrites a sentence into the request it means (see the module docstring).
+
+    Args:
+        lexicon: the names the robot knows (stories, characters, places, things, gestures).
+        bot_name: the robot's name, dropped where it addresses the robot.
+        wordnet: returns the NLTK WordNet reader (or raises); used only to find a character,
+            place or thing by its kind ("the cat"), once per word.
+    """
+
+    def __init__(self, lexicon: Lexicon, bot_name: str = "narrob",
+                 wordnet: Callable[[], object] | None = load_wordnet):
+        self.lexicon = lexicon
+        self.bot = bot_name.lower()
+        self._wordnet = wordnet
+        self.stories = [e for e in lexicon.entries if e.kind == "Story"]
+        self.things = [e for e in lexicon.entries if e.kind in ("Character", "Place", "Object")]
+        # The words that name each story: its title's content words (strongest), then the
+        # names of its characters, places and things.
+        self._title_words = {s.label: {w for w in _WORD.findall(s.label.lower()) if w not in FRAME and
+                                       w not in ("who", "got", "and", "at")} for s in self.stories}
+        self._entity_words: dict[str, set[str]] = {s.label: set() for s in self.stories}
+        for e in self.things:
+            if e.story in self._entity_words:
+                self._entity_words[e.story] |= {w for w in _WORD.findall(e.label.lower().replace("'s", ""))
+                                                if w not in FRAME and len(w) > 2}
+        self._kind_cache: dict[str, Entry | None] = {}
+
+    # -- matching -------------------------------------------------------------------------
+    def story(self, words: list[str]) -> str | None:
+        """The story these words name: every content word is a (fuzzily matched) word of
+        one story's title or of its characters', places' or things' names; a title word
+        counts more. None when no story or several equally."""
+        from rapidfuzz import fuzz
+
+        content = [w for w in words if w not in FRAME and w not in _DET and w not in _PRONOUNS]
+        if not content or len(content) > 5:
+            return None
+        english = english_frequencies()
+        best: list[tuple[float, str]] = []
+        for s in self.stories:
+            total = 0.0
+            spare = 1  # one very common word that names nothing may stand beside the title ("next")
+            for w in content:
+                score = 0.0
+                for pool, weight in ((self._title_words[s.label], 2.0), (self._entity_words[s.label], 1.0)):
+                    for t in pool:
+                        # Fuzzily only for a word that is no common word of its own ("kiten",
+                        # not "store" for "storm").
+                        sim = 1.0 if w == t else (fuzz.ratio(w, t) / 100 if len(w) >= 4 and len(t) >= 4 and
+                                                  english.get(w, 0) < 2_000_000 else 0.0)
+
+                        if sim >= 0.8:
+                            score = max(score, weight * sim)
+                if score == 0.0 and spare and english.get(w, 0) > 50_000_000 and len(content) > 1:
+                    spare -= 1
+                    continue
+                if score == 0.0:
+                    break
+                total += score
+            else:
+                if total == 0.0:
+                    continue
+                best.append((total, s.label))
+        best.sort(reverse=True)
+        if not best or (len(best) > 1 and best[0][0] == best[1][0]):
+            return None
+        return best[0][1]
+
+    def _story_in(self, words: list[str], memory: Mapping[str, str]) -> str | None:
+        """The story a question mentions, as the user said it when its words are the
+        title's own ("the storm story": the reply then echoes them) else as its title
+        ("the kiten tale"), or "it" / "the story" / "that story" meaning the last story
+        talked about (:data:`LAST`)."""
+        text = " ".join(words)
+        for s in self.stories:
+            if s.label.lower() in text:
+                return s.label
+        for i, w in enumerate(words):
+            if w in ("story", "tale", "one") and i > 0:
+                # The words before "story" back to a determiner or preposition.
+                j = i
+                while j > 0 and words[j - 1] not in _DET | {"in", "of", "for", "about", "does", "do", "did",
+                                                             "is", "use", "using", "will", "you", "has", "have"}:
+                    j -= 1
+                found = self.story(words[j:i]) if j < i else None
+                if found:
+                    said = words[j:i]
+                    if all(w in self._title_words[found] or w in FRAME for w in said):
+                        return " ".join(["the", *said, words[i]])
+                    return found
+                if j == i and words[i - 1] in ("the", "this", "that") and memory.get("last_story"):
+                    return LAST
+        last = memory.get("last_story") or ""
+        if last and re.search(r"\b(in|of|does|has|during|for) (it|that|this)\b", text):
+            return LAST
+        return None
+
+    def kind(self, word: str, memory: Mapping[str, str]) -> Entry | None:
+        """The one character, place or thing ``word`` names by its kind ("cat" -> Milo the
+        kitten, "bird" -> the old owl), the last story's first; None when none or several."""
+        key = f"{word}|{memory.get('last_story', '')}"
+        if key in self._kind_cache:
+            return self._kind_cache[key]
+        found = self._kind(word, memory.get("last_story", ""))
+        self._kind_cache[key] = found
+        return found
+
+    def _kind(self, word: str, story: str) -> Entry | None:
+        if self._wordnet is None:
+            return None
+        try:
+            wn = self._wordnet()
+        except Exception as exc:  # noqa: BLE001 - no WordNet: no kinds, and say why in the log
+            log.warning("no WordNet for kinds: %s", exc)
+            self._wordnet = None
+            return None
+        singular = word[:-1] if word.endswith("s") and len(word) > 3 else word
+        try:
+            targets = set(wn.synsets(singular, pos="n"))  # type: ignore[attr-defined]
+            if not targets:
+                return None
+            hits = []
+            for e in self.things:
+                heads = [w for w in _WORD.findall(e.label.lower()) if w not in FRAME and len(w) > 2][-1:]
+                for head in heads:
+                    for syn in wn.synsets(head, pos="n")[:1]:  # type: ignore[attr-defined]
+                        gloss = set(_WORD.findall(syn.definition().lower()))
+                        if syn in targets or targets & set(syn.closure(lambda x: x.hypernyms())) or singular in gloss:
+                            hits.append(e)
+        except (LookupError, OSError) as exc:
+            log.warning("WordNet look-up failed: %s", exc)
+            return None
+        if len(hits) > 1 and story:
+            hits = [e for e in hits if e.story == story] or hits
+        return hits[0] if len(hits) == 1 else None
+
+    # -- frames ---------------------------------------------------------------------------
+    def rewrite(self, text: str, memory: Mapping[str, str], state: str = "global") -> list[Reading]:
+        """The readings this sentence may mean (see the module docstring), or none."""
+        if state in _ANSWERING:
+            return []
+        words = _WORD.findall(text.lower().replace("\u2019", "'"))
+        words = [w[:-2] if w.endswith("'s") and w[:-2] != "let" else ("let us" if w == "let's" else w) for w in words]
+        words = [self._frame_word(w) for w in " ".join(words).split()]
+        if not words or len(words) > 24:
+            return []
+        out: list[Reading] = []
+        question = self._question(words, memory, text.rstrip().endswith("?"))
+        if question:
+            out.append(Reading(question, True))
+            return out
+        core = _drop_audience(_strip_polite(words, self.bot))
+        if not core:
+            return out
+        control = self._control(core, state)
+        if control:
+            return [Reading(control, True)]
+        request = self._request(core, state)
+        if request is not None:
+            out.append(request)
+        elif state in ("choosing_story", "offer_story", "offer_chosen", "after_story"):
+            found = self.story(core)
+            if found:
+                out.append(Reading(f"tell story {found}", True))
+        follow = self._follow_up(words, memory)
+        if follow:
+            out.append(Reading(follow, False))
+        return out
+
+    def _frame_word(self, word: str) -> str:
+        """A misspelt "story" or "stories" ("storee", "stroy") as the frame word itself: a
+        rare word two edits from it that names nothing the robot knows."""
+        if word in FRAME or len(word) < 4 or english_frequencies().get(word, 0) > 50_000:
+            return word
+        if any(word in pool for pool in self._title_words.values()) or any(
+                word in pool for pool in self._entity_words.values()):
+            return word
+        from rapidfuzz.distance import DamerauLevenshtein
+
+        for frame in ("story", "stories"):
+            if DamerauLevenshtein.distance(word, frame) <= 2 and word[:2] == frame[:2]:
+                return frame
+        return word
+
+    def _question(self, words: list[str], memory: Mapping[str, str], asked: bool = False) -> str:
+        """A property of a story asked about: "What gestures will you use in the storm
+        story?" -> "which gestures does The Storm at Greywater Castle use"; ``asked`` when
+        the sentence ends with a question mark."""
+        if not asked and words[0] not in _QUESTION and not set(words[:6]) & _WH:
+            return ""
+        have = set(words)
+        if have & PROPERTIES[0][0] and _ANY_STORY.search(" ".join(words)):
+            # "do you use the shrug gesture in any story?": the stories of a gesture.
+            gesture = self.lexicon.mentions(" ".join(words), kinds=("Gesture",))
+            return f"which stories use the {gesture[0][1].label} gesture" if gesture else ""
+        if have & {"stories", "tales"} and not have & {"story", "tale"}:
+            return ""  # "which stories use the thunder gesture" asks about gestures
+        for prop_words, template in PROPERTIES:
+            if not have & prop_words:
+                continue
+            if template.startswith("how long") and not ({"how", "long"} <= have or have & {"length", "minutes",
+                                                                                           "duration"}):
+                continue
+            if template.startswith("how does") and not have & {"end", "ending"}:
+                continue
+            if template.startswith("what places") and "where" in have:
+                template = "where does {} take place"
+            story = self._story_in(words, memory)
+            if story == LAST:
+                # The last story: its own questions (they read last_story) where there are.
+                if template in ON_LAST:
+                    return ON_LAST[template]
+                story = memory["last_story"]
+            return template.format(story) if story else ""
+        return ""
+
+    def _control(self, core: list[str], state: str) -> str:
+        """A story control however it is worded ("could you read a bit more slowly", "you
+        can carry on now", "hold on a sec"): the control's own word, which the telling state
+        carries out and any other state answers (no story is being told)."""
+        if state in ("choosing_story", "clarifying") or len(core) > 9 or core[0] in _WH | {"why", "when", "is",
+                                                                                               "are", "does", "did"}:
+            return ""
+        have = set(core)
+        if have & {"not", "never", "no", "gesture", "gestures"} or have & {"story", "tale", "one"} and self.story(core):
+            return ""
+        text = f" {' '.join(core)} "
+        for words, phrases, canonical in CONTROLS:
+            if have & words or any(f" {p} " in text for p in phrases):
+                if state in ("telling", "narrating") or canonical in ("stop", "wait"):
+                    return canonical
+                if " ".join(core) == canonical:
+                    return ""  # said as the S-AIML says it: its own answer ("go back" steers)
+
+                # No story is being told: steering.aiml says so and offers one.
+                return "idle story speed" if canonical in ("slower", "faster") else "idle story control"
+        return ""
+
+    def _request(self, core: list[str], state: str) -> Reading | None:
+        """A telling or showing verb with what it asks for."""
+        # "do you ...", "do we ..." is a question's auxiliary, not the verb "do".
+        verb_at = next((i for i, w in enumerate(core[:4]) if w in TELL_VERBS | SHOW_VERBS | HEAR_VERBS and not (
+            w == "do" and core[i + 1:i + 2] in (["you"], ["we"], ["i"], ["they"]))), None)
+
+        if verb_at is None:
+            return None
+        before = core[:verb_at]
+        # "i want to hear", "can we hear", "let us hear": only a person and a wish before it.
+        if any(w not in {"i", "we", "to", "want", "would", "like", "love", "can", "could", "may", "let", "us",
+                         "me", "wanna", "do", "you", "now"} for w in before):
+            return None
+        verb = core[verb_at]
+        rest = core[verb_at + 1:]
+        if verb in HEAR_VERBS:
+            if verb == "have" and not (set(rest) & {"story", "tale", "one"}):
+                return None
+            if not set(before) & {"i", "we", "us", "me"}:
+                return None  # "do you have a story about ..." asks, it does not request
+            if rest[:1] == ["to"]:
+                rest = rest[1:]
+            verb = "tell"
+        if verb in SHOW_VERBS:
+            return self._show(verb, rest)
+        if rest[:1] == ["about"] or rest[:2] in (["me", "about"], ["us", "about"]):
+            return None  # "tell me about Mira" asks who Mira is
+        rest = _addressee(rest)
+        if not rest:
+            return None
+        if any(w in _PRONOUNS for w in rest) and not set(rest) & {"story", "tale"}:
+            return None  # "tell it again", "read that" are the story being talked about
+        content = [w for w in rest if w not in FRAME and w not in _DET]
+        storyish = bool(set(rest) & {"story", "tale", "one", "stories"})
+        if not content:
+            if storyish or rest[:1] in (["something"], ["anything"]):
+                return Reading("tell me a story", True)
+            return None
+        if content in (["something"], ["anything"], ["another"], ["bedtime"]):
+            return Reading("tell me a story", True)
+        found = self.story(rest)
+        if found:
+            return Reading(f"tell story {found}", True)
+        if storyish:
+            # Not a title: a story by what it is like ("a story about a cat for the kids").
+            return Reading(f"tell story {' '.join(content)}", False)
+        return None
+
+    def _show(self, verb: str, rest: list[str]) -> Reading | None:
+        rest = _addressee(rest)
+        if rest[:1] in (["how"], ["what"]) or not rest:
+            return None
+        if any(w in _PRONOUNS for w in rest):
+            return None  # "do it again", "show me that"
+        have = set(rest)
+        if have & {"story", "tale", "stories"}:
+            found = self.story(rest)
+            return Reading(f"tell story {found}", True) if found else None
+        if verb == "do" and "one" in have:
+            found = self.story(rest)  # "do the kitten one": after the sentence as said (a gesture)
+            if found:
+                return Reading(f"tell story {found}", False)
+        content = [w for w in rest if w not in FRAME and w not in _DET and
+                   w not in ("gesture", "gestures", "move", "movement", "sign", "thing", "for")]
+        if not content or len(content) > 3 or content[0] in ("something", "anything", "another", "some"):
+            return None
+        if verb == "make" and not have & {"gesture", "move", "movement", "sign", "one"}:
+            return None  # "make me laugh" is no gesture
+        if verb == "do" and not have & {"gesture", "move", "movement", "sign", "one", "the"}:
+            return None  # "do you know ...", "do more" are no gestures
+        # Tried after the sentence itself: a gesture it names as said is answered as said.
+        return Reading(f"show me the {' '.join(content)} gesture", False)
+
+    def _follow_up(self, words: list[str], memory: Mapping[str, str]) -> str:
+        """ "and her father?", "what about the cat?": the thing asked about, found by its name
+        or by its kind."""
+        if not any(memory.get(k) for k in ("last_story", "last_character", "last_thing", "last_place")):
+            return ""
+        m = _ELLIPSIS.match(" ".join(words))
+        if m is None:
+            return ""
+        rest = m.group(1).split()
+        if not rest or len(rest) > 4 or rest[0] in ("then", "now", "so", "you", "i", "me", "yes", "no", "ok",
+                                                     "okay", "thanks", "bye", "please"):
+            return ""
+        if set(rest) & _PRONOUNS - {"her", "his", "him", "he", "she"}:
+            return ""
+        if self.lexicon.mentions(" ".join(rest)):
+            return f"tell me about {' '.join(rest)}"
+        nouns = [w for w in rest if w not in _DET and w not in FRAME]
+        if nouns and len(nouns) <= 2:  # the head of "the little boy"
+            found = self.kind(nouns[-1], memory)
+
+            if found is not None:
+                return f"tell me about {found.label}"
+        return f"tell me about {' '.join(rest)}" if rest[0] in _DET else ""
+
+
+__all__ = ["Reading", "Rephraser", "load_wordnet"]
