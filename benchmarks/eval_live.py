@@ -157,7 +157,7 @@ def _tell_live(teller, prepared, voice: TimedVoice, sample=None) -> dict:
     pauses = [(s[1], s[1] + gap) for s, gap in zip(spans, gaps)]
     said = len(spans) == len(prepared.timeline.of(SpeechCue))
     # Each gesture against its word as heard: the word's share of its utterance's characters
-    # (the sequencer's model) of how long the voice really took to say it, from when it began;
+    # (the sequencer's model) of how long the voice's sound really lasted, from when it began;
     # the gesture should start lead_s before that word.
     cues = prepared.timeline.of(SpeechCue)
     lead = teller.config.lead_s
@@ -167,8 +167,11 @@ def _tell_live(teller, prepared, voice: TimedVoice, sample=None) -> dict:
         for cue, started in zip(prepared.timeline.of(GestureCue), starts):
             u = max(bisect.bisect_right(begins, cue.start_s + 1e-9) - 1, 0)
             share = min(max((cue.start_s + lead - cues[u].start_s) / max(cues[u].duration_s, 1e-6), 0.0), 1.0)
-            heard = spans[u][0] + share * (spans[u][1] - spans[u][0])
-            offsets.append(abs(started - max(heard - lead, spans[u][0])))
+            # The sound ends when speak returns; it began its length before that (a player's
+            # start-up is not heard), or at the call if it took longer.
+            sound = max(spans[u][0], spans[u][1] - cues[u].duration_s)
+            heard = sound + share * (spans[u][1] - sound)
+            offsets.append(abs(started - max(heard - lead, sound)))
     return {"word_offset_median_s": float(np.median(offsets)) if offsets else float("nan"),
             "word_offset_max_s": float(np.max(offsets)) if offsets else float("nan"),
             "gestures": len(gestures), "two_in_a_sentence": sum(1 for n in per.values() if n >= 2),

@@ -16,6 +16,7 @@ service all use it. A voice (:class:`Voice`) speaks each sentence where the mach
 
 from __future__ import annotations
 
+import bisect
 import contextlib
 import glob
 import logging
@@ -56,6 +57,9 @@ STILL_RAD = 2e-4
 #: that said it sooner: the body keeps moving, the gestures stay with the words.
 VOICE_LATE_PACE = 0.25
 CATCH_UP_PACE = 3.0
+#: The most an utterance is handed to the voice before its time, to make up for a player
+#: whose sound starts late (robot seconds).
+MAX_VOICE_LEAD_S = 0.3
 
 STATES = ("idle", "telling", "paused", "stopped", "finished")
 
@@ -679,6 +683,13 @@ class Storyteller:
         active: set[tuple[str, float]] = set()
         # The utterance the voice is saying (its cue, set while it speaks): the clock follows it.
         speaking: tuple[SpeechCue, threading.Event] | None = None
+        utterances = list(timeline.of(SpeechCue))
+        utterance_starts = [c.start_s for c in utterances]
+        voiced: set[float] = set()  # utterances (by start) the voice was given since the last jump
+        # How late the voice's sound ends (robot seconds; a player's start-up), learned as the story
+        # goes: the next utterance is handed to the voice that much early, so it is heard on time.
+        lead = 0.0
+        said_at: tuple[SpeechCue, float] | None = None
 
         def busy() -> bool:
             return speaking is not None and speaking[1].is_set()
@@ -702,8 +713,29 @@ class Storyteller:
             import bisect
             return max(bisect.bisect_right(starts, t) - 1, 0)
 
+        def start_voice(cue: SpeechCue) -> None:
+            nonlocal speaking, said_at
+            running = threading.Event()  # one per utterance: a stopped one cannot clear the next's
+            running.set()
+            speaking, said_at = (cue, running), (cue, now())
+            voiced.add(cue.start_s)
+            wpm = self.config.words_per_minute * cue.rate / 100.0 * self._speed
+            pitch = 50.0 * cue.pitch / 100.0
+            threading.Thread(target=self._speak, args=(cue.text, wpm, pitch, running), daemon=True,
+                             name="narrob-voice").start()
+
+        def learn_lead() -> None:
+            """Once an utterance is said: how much later than its length it ended."""
+            nonlocal lead, said_at
+            if said_at is None or speaking is None or speaking[1].is_set() or speaking[0] is not said_at[0]:
+                return
+            cue, began = said_at
+            said_at = None
+            late = (now() - began) - cue.duration_s / self._speed
+            lead = min(max(0.7 * lead + 0.3 * late, 0.0), MAX_VOICE_LEAD_S)
+
         def start_sentence(pos: int, t: float) -> None:
-            nonlocal words, speaking
+            nonlocal words
             index = indexes[pos]
             cue = speech.get(index)
             mood = moods.get(index)
@@ -711,14 +743,8 @@ class Storyteller:
             self._emit(StoryEvent("sentence_started", title, now(), index=index, total=total, text=text,
                                   mood=mood.emotion if mood else "", weight=float(mood.weight) if mood else 0.0))
             words = _word_times(cue) if cue is not None else []
-            if self.voice is not None and cue is not None:
-                running = threading.Event()  # one per utterance: a stopped one cannot clear the next's
-                running.set()
-                speaking = (cue, running)
-                wpm = self.config.words_per_minute * cue.rate / 100.0 * self._speed
-                pitch = 50.0 * cue.pitch / 100.0
-                threading.Thread(target=self._speak, args=(text, wpm, pitch, running), daemon=True,
-                                 name="narrob-voice").start()
+            if self.voice is not None and cue is not None and cue.start_s not in voiced:
+                start_voice(cue)
 
         def end_gestures(t: float, keep: set) -> None:
             for key in sorted(active - keep, key=lambda g: g[1]):
@@ -731,7 +757,9 @@ class Storyteller:
             while command is not None:
                 name, value = command
                 t = base_t + (k - base_k) * self._speed / fps
-                speaking = None if name != "speed" else speaking
+                if name != "speed":
+                    speaking, said_at = None, None
+                    voiced.clear()
                 if name == "stop":
                     self._stop_voice()
                     end_gestures(t, set())
@@ -778,9 +806,17 @@ class Storyteller:
             t = base_t + (k - base_k) * self._speed / fps
             if t >= end_s:
                 break
+            if self.voice is not None:
+                learn_lead()
+                # The next utterance to the voice a little early when its sound is known to start late.
+                u = bisect.bisect_right(utterance_starts, t + lead * self._speed) - 1
+                if lead > 0 and u >= 0 and not busy() and utterances[u].start_s > t \
+                        and utterances[u].start_s not in voiced and current >= 0:
+                    start_voice(utterances[u])
             pos = position_at(t) if t < timeline.duration_s else len(starts) - 1
             if pos != current and t < timeline.duration_s:
-                if pos > current >= 0 and busy() and indexes[pos] in speech:
+                saying = speaking[0] if speaking is not None else None
+                if pos > current >= 0 and busy() and indexes[pos] in speech and speech[indexes[pos]] is not saying:
                     # ^wait: the next sentence waits for the voice to finish this one.
                     base_t, base_k = min(t, starts[pos] - 1e-6), k
                     t = base_t
