@@ -142,6 +142,7 @@ class KBQueries:
     def __init__(self, kb, wordnet: Callable | object | None = None):
         self.kb = kb
         self._wordnet = wordnet
+        self._has_cache: dict[tuple[str, str, str], float] = {}
         self._all_concepts: list | None = None  # the story domain, read once (the dialogue never changes it)
         self._by_key: dict[str, object] = {}
         self._heads: dict[str, list] = {}
@@ -597,6 +598,15 @@ class KBQueries:
         """How strongly a story is about ``word``: 2 for a character, place or thing whose
         label or description holds it, 1 for a noun of the story, or a noun of it that
         WordNet says is a kind of ``word`` ("kitten" is an animal, a "cat" by its gloss)."""
+        # Remembered per story and word: the WordNet closures cost 16-28 ms a turn, and the
+        # story domain is read once (see _concepts).
+        key = (story.name, story.label, word)
+        cached = self._has_cache.get(key)
+        if cached is None:
+            cached = self._has_cache[key] = self._story_has_uncached(story, prof, word)
+        return cached
+
+    def _story_has_uncached(self, story, prof, word):
         singular = word[:-1] if word.endswith("s") and len(word) > 3 else word
         forms = {word, singular}
         for c in self._concepts():
