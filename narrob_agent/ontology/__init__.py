@@ -9,10 +9,38 @@ and the story domain, behind one :class:`KnowledgeBase` interface.
 Nothing outside this package imports owlready2 or rdflib.
 """
 
-from narrob_agent.ontology.kb import Agreement, KnowledgeBase, open_kb
-from narrob_agent.ontology.stories import find_story, match_story
-from narrob_agent.ontology.types import (CONCEPT_KINDS, EMOTIONS, GESTURE_TYPES, Concept, GestureInfo,
-                                         LabelInfo)
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from narrob_agent.ontology.kb import Agreement, KnowledgeBase, open_kb
+    from narrob_agent.ontology.stories import find_story, match_story
+    from narrob_agent.ontology.types import (CONCEPT_KINDS, EMOTIONS, GESTURE_TYPES, Concept, GestureInfo,
+                                             LabelInfo)
+
+#: Where each public name lives. The modules load on first use: a command that never opens
+#: a knowledge base (``narrob map``, ``--help``) does not pay for owlready2 at start-up.
+_HOME = {
+    "Agreement": "kb", "KnowledgeBase": "kb", "open_kb": "kb", "find_story": "stories", "match_story": "stories",
+    "CONCEPT_KINDS": "types", "EMOTIONS": "types", "GESTURE_TYPES": "types", "Concept": "types",
+    "GestureInfo": "types", "LabelInfo": "types",
+}
+
+
+def __getattr__(name: str) -> Any:
+    home = _HOME.get(name)
+    if home is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{home}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_HOME))
+
 
 __all__ = ["open_kb", "find_story", "match_story", "KnowledgeBase", "GestureInfo", "LabelInfo", "Concept", "Agreement",
            "GESTURE_TYPES", "EMOTIONS", "CONCEPT_KINDS"]
