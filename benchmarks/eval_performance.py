@@ -65,6 +65,8 @@ def gesture_scores(annotator, split: str, choose_config=None, show: bool = False
     rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
     rows = [r for r in rows if r["split"] == split]
     files = sorted({r["file"] for r in rows if only is None or r["file"] in only})
+    if only is not None and not files:
+        raise SystemExit(f"error: none of the tales {sorted(only)} is in split {split!r}")
     tp = fp = 0
     cand_tp = cand_fp = 0
     recalled = positives = 0
@@ -151,10 +153,26 @@ class _CachedAnnotator:
         return self.memo[key]
 
 
-def gesture_loto(annotator, splits=("dev", "heldout")) -> dict:
+def pick_tales(split: str, prefixes: str) -> set[str]:
+    """The tale files of ``split`` whose names start with one of the comma-separated
+    ``prefixes`` ("perrault_cinderilla,andersen_the_swineherd"): a chosen part of a split."""
+    path = LABELS_HELDOUT2 if split == "heldout2" else LABELS
+    names = {json.loads(line)["file"] for line in path.read_text().splitlines() if line.strip()
+             and json.loads(line)["split"] == split}
+    chosen = set()
+    for prefix in (p.strip() for p in prefixes.split(",") if p.strip()):
+        got = {n for n in names if n.startswith(prefix)}
+        if not got:
+            raise SystemExit(f"error: no tale of split {split!r} starts with {prefix!r}")
+        chosen |= got
+    return chosen
+
+
+def gesture_loto(annotator, splits=("dev", "heldout"), extra=()) -> dict:
     """Leave one tale out over the labelled tales of ``splits``: for each tale, the grid point
     with the best F0.5 (precision weighted over recall: restraint) on the other tales, scored
-    on that tale. Returns the folds, their mean precision and recall, and the pooled counts."""
+    on that tale; ``extra`` adds (split, tale) pairs of another labels file (a chosen part of
+    heldout2). Returns the folds, their mean precision and recall, and the pooled counts."""
     import itertools
 
     from narrob_agent.narrate.gestures import ChoiceConfig
@@ -162,6 +180,7 @@ def gesture_loto(annotator, splits=("dev", "heldout")) -> dict:
     cached = _CachedAnnotator(annotator)
     rows = [json.loads(line) for line in LABELS.read_text().splitlines() if line.strip()]
     tales = [(split, name) for split in splits for name in sorted({r["file"] for r in rows if r["split"] == split})]
+    tales += list(extra)
     keys = list(LOTO_GRID)
     grid = [dict(zip(keys, values)) for values in itertools.product(*(LOTO_GRID[k] for k in keys))]
     counts: dict[tuple, dict] = {}
@@ -462,7 +481,13 @@ def main() -> None:
                         help="gestures: leave one tale out over the 12 dev and held-out tales (thresholds chosen on "
                              "11, scored on the 12th); writes docs/narration.md's and docs/benchmarks.md's gesture "
                              "choice figures")
-    parser.add_argument("--show", action="store_true", help="print every mistake on the dev split")
+    parser.add_argument("--show", action="store_true", help="print every mistake on the dev split (with --split: "
+                        "on the chosen tales)")
+    parser.add_argument("--split", choices=("dev", "heldout", "heldout2"), default=None,
+                        help="gestures: score only chosen tales of this split (with --tales)")
+    parser.add_argument("--tales", default=None,
+                        help="gestures: comma-separated file-name prefixes of the tales of --split to score "
+                             "(with --loto they join the leave-one-tale-out folds)")
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args()
     if not STORIES_DIR.is_dir():
@@ -472,7 +497,15 @@ def main() -> None:
         results = {}
         if args.part in ("gestures", "all"):
             annotator = _annotator(kb)
-            results["gestures"] = [gesture_scores(annotator, "dev", show=args.show)]
+            chosen = pick_tales(args.split, args.tales) if args.split and args.tales else None
+            if (args.split is None) != (args.tales is None):
+                raise SystemExit("error: --split and --tales go together")
+            if chosen is not None:
+                part = gesture_scores(annotator, args.split, show=args.show, only=chosen)
+                print(f"gestures {args.split} [{', '.join(sorted(chosen))}]: {part['files']} tales, "
+                      f"{part['positives']} labelled sentences, {part['performed']} performed, precision "
+                      f"{part['precision']:.3f}, recall {part['recall']:.3f}", flush=True)
+            results["gestures"] = [gesture_scores(annotator, "dev", show=args.show and chosen is None)]
             if args.heldout:
                 results["gestures"].append(gesture_scores(annotator, "heldout"))
             if args.heldout2:
@@ -485,7 +518,8 @@ def main() -> None:
                 plain = [r for r in results["gestures"] if r["split"] != "heldout2"]
                 if not args.heldout:
                     plain.append(gesture_scores(annotator, "heldout"))
-                loto = gesture_loto(annotator)
+                extra = [(args.split, n) for n in sorted(chosen)] if chosen and args.split == "heldout2" else []
+                loto = gesture_loto(annotator, extra=extra)
                 for f in loto["folds"]:
                     print(f"loto {f['tale'][:40]:40s} precision {f['precision']:.3f} ({f['right']}/{f['performed']}) "
                           f"recall {f['recall']:.3f} ({f['recalled']}/{f['positives']}) chosen {f['chosen']}")

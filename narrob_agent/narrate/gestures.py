@@ -50,6 +50,11 @@ class GestureConfig:
             default: a more specific verb ("sob" under weep) is a kind of the labelled action,
             a more general one is not.
         max_tags: keep at most this many tags per sentence (best priority first).
+        attending_kinds: let a verb whose most frequent sense is a kind of (an is-a
+            descendant of) a label's sense of active attending trigger that label, whatever
+            ``t_sim``: "ogled", "glared", "peeped" are ways of looking. Active attending is a
+            perception sense whose WordNet frames are all intransitive ("Somebody ----s PP":
+            look, listen, gaze), not one of experiencing ("Somebody ----s something": see).
         context: drop a match that the sentence around it contradicts (see
             :meth:`GestureMatcher.veto`: negation, ceasing, a simile, a word used in another
             sense, a command word that is not a command).
@@ -61,6 +66,7 @@ class GestureConfig:
     general_verbs: bool = False
     max_tags: int = 8
     context: bool = True
+    attending_kinds: bool = True
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.t_sim <= 1.0:
@@ -357,11 +363,21 @@ class GestureMatcher:
                 if not self.config.general_verbs and self.scorer.is_ancestor(sense, name):
                     continue
                 score = self.scorer.similarity(sense, name)
+                if self.config.attending_kinds and self.scorer.is_ancestor(name, sense) and self._attending(name):
+                    score = 1.0  # a kind of looking or listening
                 if score > best[0]:
                     best = (score, entry, sense)
         self._verb_cache[key] = best
         return best
 
+
+    @functools.lru_cache(maxsize=256)  # noqa: B019 - one matcher per lexicon, few senses
+    def _attending(self, name: str) -> bool:
+        """Whether verb sense ``name`` is active attending (see ``attending_kinds``)."""
+        syn = self.scorer.wn.synset(name)
+        frames = [f for lemma in syn.lemmas() for f in lemma.frame_strings()]
+        return (syn.lexname() == "verb.perception" and bool(frames)
+                and not any(f.endswith(("something", "somebody")) for f in frames))
 
     # -- context ----------------------------------------------------------------------
 
@@ -376,6 +392,16 @@ class GestureMatcher:
         near = {lemmas[k] for k in kids[i]} | {lemmas[g] for k in kids[i] for g in kids[k]}
         hits = [e for e in entries if len(e.words) <= 3 and not set(e.words) & _NEGATIONS
                 and all(w in near for w in e.words[1:])]
+        # A label of not doing ("know not") matches its verb negated ("did not know what to do"),
+        # but not when the verb has someone or something as its object ("did not know him").
+        negated = any(sentence.tokens[k].dep == "neg" or lemmas[k] in ("not", "n't", "never") for k in kids[i])
+        # A finite clause is ignorance of a fact ("did not know what a wicked creature he was"),
+        # not being at a loss; "what to do", "how to get out" and a bare "I don't know" are.
+        toks = sentence.tokens
+        finite = any(toks[k].dep in ("ccomp", "xcomp") and not any(toks[g].dep == "aux" and lemmas[g] == "to"
+                                                                   for g in kids[k]) for k in kids[i])
+        if negated and not finite and not any(toks[k].dep in ("obj", "dobj") for k in kids[i]):
+            hits += [e for e in entries if len(e.words) == 2 and set(e.words[1:]) <= _NEGATIONS]
         return hits or None
 
     def veto(self, sentence: Sentence, tag: GestureTag) -> str:
@@ -433,16 +459,36 @@ class GestureMatcher:
         verb_label = self._label_lexname(tag) is not None
         if verb_label and tok.dep == "amod":
             return "a participle as an adjective"  # "the following morning"
-        if tok.pos == "VERB" and tok.dep == "acl" and not any(tokens[c].dep in ("aux", "mark") for c in kids[i]):
+        # A past-tense "acl" on a noun at the root is the parser's miss of the main verb
+        # ("Then the old wolf glared at the pigs"), not a participle.
+        misparsed_main = (tok.dep == "acl" and 0 <= tok.head < len(tokens) and tokens[tok.head].dep in ("root", "ROOT")
+                          and tokens[tok.head].pos == "NOUN" and tok.text.lower().endswith("ed")
+                          and not any(t.pos in ("VERB", "AUX") for t in tokens if t.i != i))
+        if (tok.pos == "VERB" and tok.dep == "acl" and not misparsed_main
+                and not any(tokens[c].dep in ("aux", "mark") for c in kids[i])):
             return "a participle describing a noun"  # "the eldest leading the way"
         if verb_label and tok.pos == "NOUN" and _noun_lexname(lemmas[i]) in _NOT_AN_ACT:
             return "a noun of another kind"  # "to his great wonder"
         if tok.pos == "VERB" and any(tokens[k].dep in ("acomp", "attr", "oprd") or _graded_adjective(tokens, kids, k)
                                      for k in kids[i]):
             return "linking verb"
+        if tok.pos == "VERB" and sense == "verb.cognition" and self._judgement(sentence, kids, i):
+            return "an opinion, not deliberation"  # "I think he is mad", "thought her charming"
+        if tok.pos == "VERB" and self._agent_only(tag) and self._inanimate_subject(tokens, kids, i):
+            return "a thing does it, not a person"  # "the road led them across a heath"
+        if tok.pos == "NOUN" and verb_label and 0 <= head < len(tokens) and tokens[head].pos == "VERB" \
+                and tok.dep in ("obj", "dobj") and self._has_sense(lemmas[head], "verb.perception") \
+                and self._label_lexname(tag) != "verb.perception":
+            return "what is perceived, not done"  # "they heard a piteous cry"
+        if tok.pos == "VERB" and lemmas[i] == "come" and self._exhortation(tokens, kids, i):
+            return "an exhortation, not a call to come"  # "Come, take these two girls"
         if tok.pos == "VERB" and len(label_words) == 1:
             frame = self._frame(sentence, kids, i)
             sense = self._label_lexname(tag)
+            if (frame == "verb.cognition" and not self._has_sense(lemmas[i], frame)
+                    and any(tokens[c].dep == "ccomp" and c > i for c in kids[i])
+                    and self._has_sense(lemmas[i], "verb.communication")):
+                frame = "verb.communication"  # "cried that she forgave them": said, not wept
             if frame and sense and frame != sense and self._has_sense(lemmas[i], frame):
                 return f"{frame} sense"
         first = tag.label.lower().split()[:1]
@@ -453,6 +499,44 @@ class GestureMatcher:
         if tok.pos == "ADJ" and lemmas[i] in _SIZE_WORDS and not self._concrete(tokens, kids, lemmas, i):
             return "not a physical size"
         return ""
+
+    @staticmethod
+    @staticmethod
+    def _judgement(sentence: Sentence, kids, i: int) -> bool:
+        """Whether a verb of thinking states an opinion rather than a thought the listener
+        follows: WordNet's frame "Somebody ----s something Adjective/Noun" ("he thought her more
+        charming") or the speaker's hedge, "I think ..." in the present ("I think he is mad").
+        A narrated belief ("thought it was Hansel's finger") stays: the guide's labels of the
+        first 12 tales give it Think."""
+        tokens = sentence.tokens
+        # A small clause with no verb is the frame's "something Adjective/Noun".
+        if any(tokens[c].dep in ("oprd", "acomp") or (tokens[c].dep in ("xcomp", "ccomp") and c > i
+                                                      and tokens[c].pos in ("ADJ", "NOUN"))
+               for c in kids[i]):
+            return True
+        tok = tokens[i]
+        hedge = tok.text.lower() == "think" and any(
+            tokens[c].dep.startswith("nsubj") and tokens[c].text.lower() in ("i", "we") for c in kids[i])
+        return hedge and any(tokens[c].dep == "ccomp" and c > i for c in kids[i])
+
+    def _agent_only(self, tag: GestureTag) -> bool:
+        """Whether the label's verb sense is a motion a person leads or makes (verb.motion),
+        so that a thing as its subject makes it figurative ("the road led them")."""
+        return tag.method == "label" and self._label_lexname(tag) == "verb.motion" and tag.gesture != "ThunderGesture"
+
+    @staticmethod
+    def _exhortation(tokens, kids, i: int) -> bool:
+        """A bare "Come," that urges another act ("Come, take these girls", "Come, let us
+        go"): no direction, companion or adverb of its own, and another command after it."""
+        own = [c for c in kids[i] if tokens[c].pos not in ("PUNCT", "SPACE")]
+        rest = [c for c in own if tokens[c].dep not in ("conj", "parataxis", "ccomp", "cc", "dep", "intj", "discourse")]
+        after = [c for c in own if c > i and tokens[c].pos == "VERB"]
+        if not rest and after:
+            return True
+        # The parser may hang "Come" on the following verb instead.
+        head = tokens[i].head
+        return (not rest and 0 <= head < len(tokens) and head > i and tokens[head].pos == "VERB"
+                and tokens[i].dep in ("advcl", "dep", "intj", "ccomp", "parataxis", "advmod"))
 
     @staticmethod
     def _clause(tokens, i: int) -> list[int]:
@@ -499,6 +583,8 @@ class GestureMatcher:
             if not 0 <= head < len(tokens) or head in seen:
                 return chain
             if tokens[top].dep == "xcomp" or (tokens[top].dep == "conj" and tokens[head].dep == "xcomp"):
+                if tokens[head].lemma.lower() == "help" and tokens[top].dep == "xcomp":
+                    return chain  # "could not help bowing": the idiom says she did
                 for k in self._clause(tokens, head):
                     if k not in seen:
                         seen.add(k)
@@ -525,6 +611,8 @@ class GestureMatcher:
             aux += [g for c in aux for g in kids[c] if tokens[g].dep == "aux"]  # "would" on "have"
             if (any(tokens[c].text.lower() in _MODALS for c in aux) and any(lemmas[c] == "have" for c in aux)):
                 return "counterfactual"
+            if any(lemmas[c] == "ever" for c in kids[k]) and not _quoted_question(tokens, k):
+                return "generic: ever"  # "tunes which have ever been heard"
             marks = [c for c in kids[k] if tokens[c].dep == "mark"]
             # "as if"/"as though" stays: in the tales it introduces what a character sees in
             # a vision ("as though she were sitting before a large iron stove").
@@ -657,6 +745,7 @@ class GestureMatcher:
         # opening one or a colon (he cried: '...'); a tag split off as its own sentence
         # starts in lower case ("he cried.").
         if (re.search(r"[,!?]\s*['\"’”]\s*(?:\w+\s+)?$", before) or re.match(r"\s*(?:\w+\s*)?[:'\"‘“]", after)
+                or _tag_before_colon(sentence, i)
                 or (text[:1].islower() and i <= 2)):
             return "verb.communication"
         # What is perceived as news, not as a sound: a clause after the verb ("heard that ..."),
@@ -667,7 +756,7 @@ class GestureMatcher:
         nouns = [c for c in kids[i] if tokens[c].dep in ("obj", "dobj") and tokens[c].pos == "NOUN"]
         if tokens[i].dep in ("relcl", "acl:relcl") and 0 <= tokens[i].head < len(tokens):
             nouns.append(tokens[i].head)
-        if any(_thing_lexname(low[c]) == "noun.communication" for c in nouns):
+        if any(_thing_lexname(low[c]) == "noun.communication" and not _a_sound(low[c]) for c in nouns):
             return "verb.cognition"
         # "heard this": a demonstrative points back at what was said.
         if any(tokens[c].dep in ("obj", "dobj") and low[c] in ("this", "that", "it") for c in kids[i]):
@@ -721,6 +810,18 @@ def _thing_lexname(lemma: str) -> str | None:
 
 
 @functools.lru_cache(maxsize=4096)
+@functools.lru_cache(maxsize=4096)
+def _a_sound(lemma: str) -> bool:
+    """Whether a noun of communication is heard as a sound (a tune, a song, a cry: WordNet's
+    auditory communication) rather than taken in as news (words, tidings)."""
+    from narrob_agent.wordnet import wordnet
+
+    wn = wordnet()
+    top = wn.synset("auditory_communication.n.01")
+    senses = wn.synsets(lemma, "n")
+    return bool(senses) and top in senses[0].closure(lambda x: x.hypernyms())
+
+
 def _abstract(lemma: str) -> bool:
     """Whether a noun's two most frequent WordNet senses are both abstract (a state, an idea,
     words, an act): "life", "advice", "custom"; "path" (an act, an artifact) and "sound" (an
@@ -782,6 +883,24 @@ def _plural_noun(label: str) -> bool:
     return any(word in (base + "s", base + "es") for base in bases)
 
 
+def _tag_before_colon(sentence: Sentence, i: int) -> bool:
+    """Whether verb ``i`` introduces a quotation after a colon with no other verb or mark in
+    between ("he cried with his shrill voice: '...'"; not "knocked and called: '...'")."""
+    tokens = sentence.tokens
+    for tok in tokens[i + 1:]:
+        if tok.pos in ("VERB", "AUX"):
+            return False
+        if tok.pos == "PUNCT":
+            after = sentence.text[tok.end_char - sentence.start_char:].lstrip()
+            return tok.text == ":" and after[:1] in ("'", '"', "‘", "“")
+    return False
+
+
+def _quoted_question(tokens, k: int) -> bool:
+    """Whether the clause of ``k`` ends in a question mark ("did you ever see ...?")."""
+    return any(t.text == "?" for t in tokens[k:])
+
+
 def _imperative(tokens, kids, i: int) -> bool:
     """A verb said as a command: in its base form, with no subject and no ``to``/modal,
     at the head of its clause ("Stop!", "Wait a little", "do come in")."""
@@ -824,6 +943,7 @@ _DEGREE = frozenset({"so", "very", "too", "quite", "rather", "most", "more", "le
 _ANYONE = frozenset({"everyone", "everybody", "anyone", "anybody", "whoever", "all", "those", "whosoever"})
 #: Modal verbs: with "have" they make a counterfactual ("would have thought").
 _MODALS = frozenset({"would", "could", "might", "should", "must", "may", "ought", "'d"})
+_FUTURES = _MODALS | {"will", "shall", "can", "'ll"}
 #: Words that make a clause one of time ("when he had knocked"): a past perfect there is in the scene.
 _TIME_MARKS = frozenset({"when", "after", "before", "as", "till", "until", "once", "while", "since", "soon",
                          "whenever"})
@@ -832,6 +952,8 @@ _TIME_MARKS = frozenset({"when", "after", "before", "as", "till", "until", "once
 _EXPERIENCES = frozenset({"verb.body", "verb.perception", "verb.cognition", "verb.emotion"})
 _SENTIENT = frozenset({"noun.person", "noun.animal", "noun.group"})
 #: Verbs of ceasing: what they govern is not being done.
+_WH = frozenset({"what", "who", "whom", "which", "how", "where", "why", "when", "whether", "if"})
+
 _CEASE = frozenset({"stop", "cease", "quit", "finish", "end", "halt"})
 #: One-word labels that name a speech act towards the listener: a gesture only as a command.
 _COMMANDS = frozenset({"stop", "wait", "halt", "come", "see", "stay"})
