@@ -73,7 +73,7 @@ PROPERTIES: tuple[tuple[frozenset[str], str], ...] = (
     (frozenset("gesture gestures move moves movement movements motion motions action actions "
                "sign signs body arms hands".split()), "which gestures does {} use"),
     (frozenset("emotion emotions mood moods feeling feelings feel feels emotional tone "
-               "atmosphere scary frightening spooky sad happy funny cheerful gloomy".split()),
+               "atmosphere affect scary frightening spooky sad happy funny cheerful gloomy".split()),
      "what is the mood of {}"),
     (frozenset("character characters people persons person animals heroes hero cast".split()),
      "who are the characters in {}"),
@@ -81,7 +81,8 @@ PROPERTIES: tuple[tuple[frozenset[str], str], ...] = (
      "what places are in {}"),
     (frozenset("things objects items".split()), "what things are in {}"),
     (frozenset("long length minutes sentences duration".split()), "how long is {}"),
-    (frozenset("moral lesson lessons message teach teaches".split()), "what is the moral of {}"),
+    (frozenset("moral lesson lessons message teach teaches learn learnt learned".split()),
+     "what is the moral of {}"),
     (frozenset("end ending ends finish finishes".split()), "how does {} end"),
 )
 #: Story controls: (words, phrases, the request the telling state knows), first match wins.
@@ -104,7 +105,8 @@ LAST = "\x00last"
 #: Questions about the last story that the S-AIML asks of ``last_story`` itself.
 ON_LAST = {"who are the characters in {}": "who are the characters", "what places are in {}": "what places are there",
            "what things are in {}": "what things are there"}
-_ANY_STORY = re.compile(r"\b(?:any|which|what|every|all|none) (?:of )?(?:your |the |my )?(?:story|stories|tale|tales)\b")
+_ANY_STORY = re.compile(r"\b(?:any|which|what|every|all|none) (?:of )?(?:your |the |my )?(?:story|stories|tale|tales)\b|"
+                        r"\b(?:ever|sometimes|often) (?:use|do|perform|make)\b")
 _QUESTION = frozenset(
 
 "what which who whom where how does do did is are can could will would "
@@ -128,7 +130,14 @@ class Reading:
 
 
 #: "would you be so good as to", "could you be kind enough to": any adjective in the frame.
-_BE_SO = re.compile(r"^(?:(?:would|could|will|can) you |)be (?:so |as |very )?[a-z]+ (?:as to|enough to) ")
+_BE_SO = re.compile(r"^(?:(?:would|could|will|can) you |)be (?:so |as |very )?[a-z]+ (?:(?:as|enough) )?to |"
+                    r"^(?:i|we) (?:was |were |am |are |would be |had been )?(?:hoping|wondering|wishing|thinking)"
+                    r"(?: if| that| whether)? you (?:might|could|would|can|will|may) ")
+#: A time or place said after the request ("before lunch", "after the break"): no content.
+_TRAILING_PP = re.compile(r"\s(?:before|after|until|during|at) (?:the |our |my )?[a-z]+(?: [a-z]+)?$")
+#: What may follow a story named without a verb ("the kitten one would be best").
+EVALUATIVE = frozenset("would will be is sounds seems best nice great good fine lovely perfect please if you do "
+                       "not mind ok okay i think guess want like prefer".split())
 
 
 def _strip_polite(words: list[str], bot: str) -> list[str]:
@@ -143,6 +152,15 @@ def _strip_polite(words: list[str], bot: str) -> list[str]:
         m = _BE_SO.match(" ".join(words) + " ")
         if m:
             words = (" ".join(words) + " ")[m.end():].split()
+            changed = True
+            continue
+        if words[-2:] == ["as", "well"]:
+            words = words[:-2]
+            changed = True
+            continue
+        m = _TRAILING_PP.search(" " + " ".join(words))
+        if m and len(words) > 4:
+            words = (" " + " ".join(words))[:m.start()].split()
             changed = True
             continue
         for span in POLITE:
@@ -162,7 +180,7 @@ def _drop_audience(words: list[str]) -> list[str]:
     out: list[str] = []
     i = 0
     while i < len(words):
-        if words[i] in ("to", "for") and i + 1 < len(words):
+        if words[i] in ("to", "for", "with") and i + 1 < len(words):
             j = i + 1
             while j < len(words) and words[j] in _DET | {"all", "of"}:
                 j += 1
@@ -189,7 +207,8 @@ def _addressee(rest: list[str]) -> list[str]:
     # when its head is a person or group ("my year two class", "the children").
     if rest and rest[0] in _DET:
         for j in range(1, min(len(rest), 7)):
-            if rest[j] in ("the", "a", "an", "your", "that", "this", "one", "something", "another"):
+            if rest[j] in ("the", "a", "an", "your", "that", "this", "one", "something", "another", "how"):
+
                 if rest[j - 1] in AUDIENCE:
                     return rest[j:]
                 break
@@ -237,8 +256,10 @@ class Rephraser:
         one story's title or of its characters', places' or things' names; a title word
         counts more. None when no story or several equally."""
         from rapidfuzz import fuzz
+        from rapidfuzz.distance import DamerauLevenshtein
 
-        content = [w for w in words if w not in FRAME and w not in _DET and w not in _PRONOUNS]
+        content = [w for w in words if w not in FRAME
+ and w not in _DET and w not in _PRONOUNS]
         if not content or len(content) > 5:
             return None
         english = english_frequencies()
@@ -252,12 +273,14 @@ class Rephraser:
                     for t in pool:
                         # Fuzzily only for a word that is no common word of its own ("kiten",
                         # not "store" for "storm").
-                        sim = 1.0 if w == t else (fuzz.ratio(w, t) / 100 if len(w) >= 4 and len(t) >= 4 and
-                                                  english.get(w, 0) < 2_000_000 else 0.0)
+                        sim = 1.0 if w == t else (max(fuzz.ratio(w, t) / 100, 0.8 if DamerauLevenshtein.distance(
+                            w, t) <= 1 else 0.0) if len(w) >= 4 and len(t) >= 4 and english.get(w, 0) < 2_000_000
+                                                  else 0.0)
 
                         if sim >= 0.8:
                             score = max(score, weight * sim)
-                if score == 0.0 and spare and english.get(w, 0) > 50_000_000 and len(content) > 1:
+                if score == 0.0 and spare and english.get(w, 0) > 50_000_000 and len(content) > 1 and \
+                        w not in _QUESTION | _WH:
                     spare -= 1
                     continue
                 if score == 0.0:
@@ -297,7 +320,7 @@ class Rephraser:
                 if j == i and words[i - 1] in ("the", "this", "that") and memory.get("last_story"):
                     return LAST
         last = memory.get("last_story") or ""
-        if last and re.search(r"\b(in|of|does|has|during|for) (it|that|this)\b", text):
+        if last and re.search(r"\b(in|of|does|has|during|for) (it|that|this)\b|^(is|was) (it|this|that)\b", text):
             return LAST
         return None
 
@@ -345,7 +368,7 @@ class Rephraser:
         """The readings this sentence may mean (see the module docstring), or none."""
         if state in _ANSWERING:
             return []
-        words = _WORD.findall(text.lower().replace("\u2019", "'"))
+        words = _WORD.findall(text.lower().replace("\u2019", "'").replace("n't", " not"))
         words = [w[:-2] if w.endswith("'s") and w[:-2] != "let" else ("let us" if w == "let's" else w) for w in words]
         words = [self._frame_word(w) for w in " ".join(words).split()]
         if not words or len(words) > 24:
@@ -364,9 +387,16 @@ class Rephraser:
         request = self._request(core, state)
         if request is not None:
             out.append(request)
-        elif state in ("choosing_story", "offer_story", "offer_chosen", "after_story"):
-            found = self.story(core)
-            if found:
+        elif core[0] in _DET | {"one", "umm", "um"} or state in ("choosing_story", "offer_story", "offer_chosen",
+                                                                  "after_story") and core[0] not in _QUESTION:
+            # A story named without a verb: as the choice asked for, or with only an opinion
+            # after it ("the kitten one would be best, if you do not mind").
+            end = next((i for i, w in enumerate(core) if w in ("one", "story", "tale")), len(core) - 1)
+            found = self.story(core[:end + 1])
+            choosing = state in ("choosing_story", "offer_story", "offer_chosen", "after_story")
+            if found and (choosing and end == len(core) - 1 or core[end] in ("one", "story", "tale") and
+                          all(w in EVALUATIVE for w in core[end + 1:])):
+
                 out.append(Reading(f"tell story {found}", True))
         follow = self._follow_up(words, memory)
         if follow:
@@ -376,6 +406,8 @@ class Rephraser:
     def _frame_word(self, word: str) -> str:
         """A misspelt "story" or "stories" ("storee", "stroy") as the frame word itself: a
         rare word two edits from it that names nothing the robot knows."""
+        if word in ("narrative", "narration", "book", "fairytale"):
+            return "story"
         if word in FRAME or len(word) < 4 or english_frequencies().get(word, 0) > 50_000:
             return word
         if any(word in pool for pool in self._title_words.values()) or any(
@@ -460,8 +492,9 @@ class Rephraser:
         if verb in HEAR_VERBS:
             if verb == "have" and not (set(rest) & {"story", "tale", "one"}):
                 return None
-            if not set(before) & {"i", "we", "us", "me"}:
+            if verb == "have" and not set(before) & {"i", "we", "us", "me"}:
                 return None  # "do you have a story about ..." asks, it does not request
+
             if rest[:1] == ["to"]:
                 rest = rest[1:]
             verb = "tell"
@@ -480,7 +513,7 @@ class Rephraser:
             if storyish or rest[:1] in (["something"], ["anything"]):
                 return Reading("tell me a story", True)
             return None
-        if content in (["something"], ["anything"], ["another"], ["bedtime"]):
+        if content[:1] in (["something"], ["anything"], ["another"], ["bedtime"]) and not storyish:
             return Reading("tell me a story", True)
         found = self.story(rest)
         if found:
@@ -492,6 +525,11 @@ class Rephraser:
 
     def _show(self, verb: str, rest: list[str]) -> Reading | None:
         rest = _addressee(rest)
+        if rest[:2] in (["how", "you"], ["how", "to"]) and len(rest) > 2:
+            # "show the pupils how you wave hello": the gesture of that verb.
+            act = rest[2] if rest[2] not in ("can", "would", "do") or len(rest) < 4 else rest[3]
+            return Reading(f"show me the {re.sub(r'(?<=[a-z]{3})(s|ing)$', '', act)} gesture", False)
+
         if rest[:1] in (["how"], ["what"]) or not rest:
             return None
         if any(w in _PRONOUNS for w in rest):
@@ -512,6 +550,15 @@ class Rephraser:
             return None  # "make me laugh" is no gesture
         if verb == "do" and not have & {"gesture", "move", "movement", "sign", "one", "the"}:
             return None  # "do you know ...", "do more" are no gestures
+        # A misspelt label ("the nock one"): the one label one edit away.
+        from rapidfuzz.distance import DamerauLevenshtein
+
+        labels = [e.label for e in self.lexicon.entries if e.kind == "Gesture"]
+        said = " ".join(content)
+        near = [label for label in labels if said not in labels and len(said) >= 4 and
+                DamerauLevenshtein.distance(said, label) <= 1]
+        if len(near) == 1:
+            content = [near[0]]
         # Tried after the sentence itself: a gesture it names as said is answered as said.
         return Reading(f"show me the {' '.join(content)} gesture", False)
 

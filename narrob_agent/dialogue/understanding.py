@@ -65,7 +65,11 @@ class Understanding:
         d = self.discourse
         corrected = self.normaliser.correct(light)
         # A request said the long way round, rewritten (rephrase.py): a confident frame first.
-        rephrased = self.rephraser.rewrite(corrected, memory, state) if self.rephraser else []
+        # As typed first ("the shoo story" is the shoe's; corrected it would be "show").
+        rephrased = self.rephraser.rewrite(light, memory, state) if self.rephraser else []
+        if self.rephraser and corrected != light and not any(r.first for r in rephrased):
+            rephrased += self.rephraser.rewrite(corrected, memory, state)
+
         for r in rephrased:
             if r.first:
                 add(r.text)

@@ -185,3 +185,19 @@ def test_a_follow_up_finds_a_character_by_its_kind(engine, follow, label):
     session = "kind" + label.split()[-1]
     engine.turn(session, "what is the kitten story about")
     assert engine.turn(session, follow).reply.startswith(f"{label}:")
+
+
+@pytest.mark.parametrize("text, title", [
+    ("we were wondering if you could read the kids a tale about the queen after lunch", SHOE),
+    ("maybe the storm one would be lovely, if you do not mind", STORM),
+    ("would you be happy to share the story of the kitten with my students as well", KITTEN),
+    ("can i have the shue story", SHOE),                      # one letter off, as typed
+])
+def test_more_ways_round_a_request(rephraser, text, title):
+    assert _first(rephraser, text) == f"tell story {title}"
+
+
+def test_a_gesture_shown_by_its_verb_or_misspelt(rephraser):
+    assert [r.text for r in rephraser.rewrite("could you show the children how you cry", {}, "global")] == \
+        ["show me the cry gesture"]
+    assert [r.text for r in rephraser.rewrite("do the cryy one", {}, "global")] == ["show me the cry gesture"]
