@@ -1,14 +1,23 @@
-"""Test set-up shared by every area: offscreen MuJoCo and the path to ../shared."""
+"""Test set-up shared by every area: offscreen MuJoCo, Ctrl-C for the commands tests start, the
+longest files first, and the path to ../shared."""
 
 from __future__ import annotations
 
 import os
+import signal
 from pathlib import Path
 
 import pytest
 
 # Offscreen rendering needs its GL backend chosen before mujoco is first imported.
 os.environ.setdefault("MUJOCO_GL", "egl")
+
+# Tests press Ctrl-C (SIGINT) on the commands they start, as a user would. A shell without job
+# control that starts the suite in the background (`make test &` in a script) makes SIGINT
+# ignored, and an ignored signal stays ignored in every child: those commands never saw it.
+# With a handler here, the children start with the default (Python's KeyboardInterrupt).
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 REPO = Path(__file__).resolve().parent.parent
 
