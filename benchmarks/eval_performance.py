@@ -444,24 +444,26 @@ def _write_gesture_choice(plain: list[dict], loto: dict) -> None:
     positives = sum(r["positives"] for r in plain)
     rows = [[f"plain, {r['split']} tales", r["files"], r["positives"], r["performed"], f"{r['precision']:.3f}",
              f"{r['recall']:.3f}"] for r in plain]
-    rows.append(["plain, all 12 tales", sum(r["files"] for r in plain), positives, performed,
+    n = sum(r["files"] for r in plain)
+    rows.append([f"plain, all {n} tales", n, positives, performed,
                  f"{right / max(performed, 1):.3f}", f"{recalled / max(positives, 1):.3f}"])
     rows.append([f"leave one tale out, mean of {loto['tales']} folds", loto["tales"], loto["positives"],
                  loto["performed"], f"{loto['mean_precision']:.3f}", f"{loto['mean_recall']:.3f}"])
     rows.append(["leave one tale out, pooled", loto["tales"], loto["positives"], loto["performed"],
                  f"{loto['pooled_precision']:.3f}", f"{loto['pooled_recall']:.3f}"])
-    folds = table(["left-out tale", "performed", "precision", "recall", "chosen on the other 11"],
+    folds = table(["left-out tale", "performed", "precision", "recall", f"chosen on the other {loto['tales'] - 1}"],
                   [[f["tale"], f["performed"], f"{f['precision']:.3f}", f"{f['recall']:.3f}",
                     ", ".join(f"{k} {v}" for k, v in f["chosen"].items())] for f in loto["folds"]])
     grid = ", ".join(f"{k} {list(v)}" for k, v in LOTO_GRID.items())
     body = (table(["figures", "tales", "labelled sentences", "gestures performed", "precision", "recall"], rows)
-            + f"\n\nGrid: {grid}; each fold keeps the point with the best F0.5 on the other 11 tales (ties keep the "
-              f"shipped defaults). Chosen on all 12: {loto['chosen_on_all']}; shipped: {loto['defaults']}.\n\n"
+            + f"\n\nGrid: {grid}; each fold keeps the point with the best F0.5 on the other {loto['tales'] - 1} tales "
+              f"(ties keep the shipped defaults). Chosen on all {loto['tales']}: {loto['chosen_on_all']}; shipped: "
+              f"{loto['defaults']}.\n\n"
             + folds
             + f"\n\nQuality, not speed: the load average ({os.getloadavg()[0]:.1f}) does not change these figures. "
               "The false positives by cause, before and after, and what the thresholds do: docs/narration.md, "
               "\"Gesture choice\".")
-    write_section("gesture-choice", "Gesture choice (hand labels of 12 shared tales)", body)
+    write_section("gesture-choice", f"Gesture choice (hand labels of {n} shared tales)", body)
     stamp = f"_Measured {time.strftime('%Y-%m-%d %H:%M')} UTC on {machine()}._\n\n"
     text = DOC.read_text()
     pattern = re.compile(r"<!-- begin gesture-choice -->.*?<!-- end gesture-choice -->", re.S)
@@ -528,7 +530,8 @@ def main() -> None:
                       f"{loto['pooled_recall']:.3f}; chosen on all tales {loto['chosen_on_all']}, shipped "
                       f"{loto['defaults']}", flush=True)
                 if not args.no_write:
-                    _write_gesture_choice(plain, loto)
+                    # The chosen development part of heldout2 joins the table; its final part never does.
+                    _write_gesture_choice(plain + ([part] if extra else []), loto)
                 results["gestures"] = plain + [r for r in results["gestures"] if r["split"] == "heldout2"]
         if args.part in ("voice", "all"):
             results["voice"] = voice(kb, _annotator(kb))

@@ -55,6 +55,10 @@ class GestureConfig:
             ``t_sim``: "ogled", "glared", "peeped" are ways of looking. Active attending is a
             perception sense whose WordNet frames are all intransitive ("Somebody ----s PP":
             look, listen, gaze), not one of experiencing ("Somebody ----s something": see).
+        spoken_refusals: give the label "no" (a head shake) to a refusal or objection said in
+            a quotation: the speaker's own will negated ("I will not open the door", "we
+            should not like that"); a question ("will you not come?"), a fact ("I cannot get
+            up") or "never" is none.
         context: drop a match that the sentence around it contradicts (see
             :meth:`GestureMatcher.veto`: negation, ceasing, a simile, a word used in another
             sense, a command word that is not a command).
@@ -67,6 +71,7 @@ class GestureConfig:
     max_tags: int = 8
     context: bool = True
     attending_kinds: bool = True
+    spoken_refusals: bool = True
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.t_sim <= 1.0:
@@ -328,6 +333,8 @@ class GestureMatcher:
                                                     method="label", label=entry.text, span_end=i + n)))
             covered.update(range(i, i + n))
             i += n
+        if self.config.context and self.config.spoken_refusals:
+            found += [(rank[tag.trigger_index], tag) for tag in self._spoken_refusals(sentence, found)]
         if self.config.context:
             found = [(r, tag) for r, tag in found if not self.veto(sentence, tag)]
         senses = self.lexicon.senses if self.config.phrase_senses else self.lexicon.word_senses
@@ -350,6 +357,30 @@ class GestureMatcher:
             tags.append(GestureTag(tag.gesture, tag.trigger_index, tag.trigger_text, tag.score,
                                    tag.reason, priority, tag.method, tag.label, tag.span_end))
         return tags
+
+    def _spoken_refusals(self, sentence: Sentence, found: list[tuple[int, GestureTag]]) -> list[GestureTag]:
+        """Head-shake tags on the negations of refusals said in quotations (see
+        ``GestureConfig.spoken_refusals``), at most one per sentence, none when a "no" matched."""
+        entry = next((e for e in self.lexicon.phrases.get(("no",), ()) if e.gesture), None)
+        if entry is None or any(tag.gesture == entry.gesture for _r, tag in found):
+            return []
+        tokens = sentence.tokens
+        kids = sentence.children()
+        for k, tok in enumerate(tokens):
+            if tok.lemma.lower() not in ("not", "n't") or tok.dep not in ("neg", "advmod"):
+                continue
+            h = tok.head
+            if not 0 <= h < len(tokens) or tokens[h].pos not in ("VERB", "AUX") or not _quoted(sentence, h):
+                continue
+            if tokens[h].dep not in _CLAUSE_DEPS or _quoted_question(tokens, h):
+                continue
+            own = any(tokens[c].dep.startswith("nsubj") and tokens[c].text.lower() in ("i", "we") for c in kids[h])
+            will = any(tokens[c].dep == "aux" and tokens[c].text.lower() in _WILL for c in kids[h])
+            if own and will:
+                reason = f"a refusal said: '{tokens[h].text} {tok.text}' in a quotation"
+                return [GestureTag(entry.gesture, k, tok.text, 1.0, reason, method="label", label=entry.text,
+                                   span_end=k + 1)]
+        return []
 
     def _best_for_verb(self, lemma: str, senses: dict[str, LabelEntry]) -> tuple[float, LabelEntry | None, str | None]:
         key = (lemma, senses is self.lexicon.senses)
@@ -447,6 +478,10 @@ class GestureMatcher:
             return "resemblance, not perception"  # "he looked like a king"
         if sense == "verb.contact" and self._a_blow(tokens, kids, lemmas, i):
             return "a blow, not a knock"  # "knocked him down", "knocked over the jug"
+        if sense == "verb.motion" and any(lemmas[c] == "with" and any(
+                tokens[g].dep == "pobj" and lemmas[g] in ("eye", "gaze", "look", "glance") for g in kids[c])
+                for c in kids[i]):
+            return "done with the eyes: looking, not going"  # "followed them with her eyes"
         if sense == "verb.motion" and any(tokens[c].dep in ("obj", "dobj") and tokens[c].pos == "NOUN"
                                           and _abstract(lemmas[c]) for c in kids[i]):
             return "an abstract object: no path"  # "led a merry life", "followed his advice"
@@ -480,6 +515,9 @@ class GestureMatcher:
                 and tok.dep in ("obj", "dobj") and self._has_sense(lemmas[head], "verb.perception") \
                 and self._label_lexname(tag) != "verb.perception":
             return "what is perceived, not done"  # "they heard a piteous cry"
+        if (tok.pos == "VERB" and tag.gesture == "ComeHereGesture" and lemmas[i] != "come"
+                and self._asked_to_do(tokens, kids, lemmas, i)):
+            return "asked to do something, not to come"  # "invited her to sit down"
         if tok.pos == "VERB" and lemmas[i] == "come" and self._exhortation(tokens, kids, i):
             return "an exhortation, not a call to come"  # "Come, take these two girls"
         if tok.pos == "VERB" and len(label_words) == 1:
@@ -523,6 +561,20 @@ class GestureMatcher:
         """Whether the label's verb sense is a motion a person leads or makes (verb.motion),
         so that a thing as its subject makes it figurative ("the road led them")."""
         return tag.method == "label" and self._label_lexname(tag) == "verb.motion" and tag.gesture != "ThunderGesture"
+
+    def _asked_to_do(self, tokens, kids, lemmas, i: int) -> bool:
+        """Whether verb ``i`` asks its object to do something other than move ("invited her to
+        sit down"; "invited them to come in" and "invited them to the feast" stay calls)."""
+        objs = [c for c in kids[i] if tokens[c].dep in ("obj", "dobj")]
+        if not objs:
+            return False
+        # The infinitive hangs on the verb (xcomp) or, by the parser, on its object (acl).
+        for c in kids[i] + [g for o in objs for g in kids[o]]:
+            if (tokens[c].dep in ("xcomp", "acl") and tokens[c].pos == "VERB"
+                    and any(tokens[g].dep == "aux" and lemmas[g] == "to" for g in kids[c])):
+                first = self.scorer.wn.synsets(lemmas[c], "v")
+                return not (first and first[0].lexname() == "verb.motion")
+        return False
 
     @staticmethod
     def _exhortation(tokens, kids, i: int) -> bool:
@@ -598,7 +650,13 @@ class GestureMatcher:
         wept", "whether he knocked"), or backstory in the past perfect outside a clause of time
         ("who had bewailed his fate", against "when he had knocked"). An interjection is said
         whatever clause the parser hangs it on ("they said no, they had found nothing")."""
-        if tokens[i].pos == "INTJ" or tokens[i].dep == "discourse":
+        said = tokens[i].pos == "INTJ" or tokens[i].dep == "discourse"
+        if said:
+            # ... but not what someone would have said ("would have answered 'Yes!'").
+            for k in self._clause(tokens, i)[1:]:
+                aux = [c for c in kids[k] if tokens[c].dep in ("aux", "aux:pass")]
+                if any(tokens[c].text.lower() in _MODALS for c in aux) and any(lemmas[c] == "have" for c in aux):
+                    return "counterfactual"
             return ""
         if self._nobodys_infinitive(tokens, kids, lemmas, i):
             return "generic: what a thing is like to see or hear"  # "a sight to behold"
@@ -697,7 +755,7 @@ class GestureMatcher:
         if subj is None:
             return False
         tok = tokens[subj]
-        if tok.pos == "PRON":
+        if tok.pos == "PRON" or tok.text.lower() in _ARCHAIC_PRONOUNS:
             return tok.lemma.lower() not in ("it", "this", "that", "which", "what")
         if tok.pos == "PROPN":
             return True
@@ -707,7 +765,7 @@ class GestureMatcher:
         """Whether verb ``i`` (or the verb it is conjoined to) has an active subject that is a
         common noun naming no person or animal in its most frequent WordNet sense."""
         subj = self._subject(tokens, kids, i)
-        if subj is None or tokens[subj].pos != "NOUN":
+        if subj is None or tokens[subj].pos != "NOUN" or tokens[subj].text.lower() in _ARCHAIC_PRONOUNS:
             return False
         kind = _noun_lexname(tokens[subj].lemma.lower())
         return kind is not None and kind not in _SENTIENT
@@ -944,6 +1002,8 @@ _ANYONE = frozenset({"everyone", "everybody", "anyone", "anybody", "whoever", "a
 #: Modal verbs: with "have" they make a counterfactual ("would have thought").
 _MODALS = frozenset({"would", "could", "might", "should", "must", "may", "ought", "'d"})
 _FUTURES = _MODALS | {"will", "shall", "can", "'ll"}
+#: The auxiliaries of the will: "I will not", "we shall not", "I would not", "wo" of "won't".
+_WILL = frozenset({"will", "shall", "would", "should", "wo", "'ll", "sha"})
 #: Words that make a clause one of time ("when he had knocked"): a past perfect there is in the scene.
 _TIME_MARKS = frozenset({"when", "after", "before", "as", "till", "until", "once", "while", "since", "soon",
                          "whenever"})
@@ -952,6 +1012,9 @@ _TIME_MARKS = frozenset({"when", "after", "before", "as", "till", "until", "once
 _EXPERIENCES = frozenset({"verb.body", "verb.perception", "verb.cognition", "verb.emotion"})
 _SENTIENT = frozenset({"noun.person", "noun.animal", "noun.group"})
 #: Verbs of ceasing: what they govern is not being done.
+#: The old second-person pronouns of the tales, which the tagger takes for nouns ("thou" as
+#: a thousand).
+_ARCHAIC_PRONOUNS = frozenset({"thou", "thee", "ye", "thy"})
 _WH = frozenset({"what", "who", "whom", "which", "how", "where", "why", "when", "whether", "if"})
 
 _CEASE = frozenset({"stop", "cease", "quit", "finish", "end", "halt"})

@@ -1,7 +1,7 @@
 """Kinds of gesture-choice mistake found on the second held-out set's development tales
 (opinions taken for thinking, a thing as the agent of a motion, a sound taken for an act,
 an exhortation taken for a call, "could not help", speech tags before a colon, kinds of
-looking, not knowing what to do), each checked on sentences of our own with the same
+looking, not knowing what to do, a refusal said, an invitation), each checked on sentences of our own with the same
 words kept where the scene has the act."""
 
 from __future__ import annotations
@@ -30,6 +30,10 @@ def _all(annotator, text: str) -> list[str]:
     ("As she kissed the baby, the mother cried that she was happy.", "CryGesture"),
     ("The giant cried in a voice like thunder: 'Who is there?'", "CryGesture"),
     ("These were the finest songs that had ever been heard in the land.", "HearGesture"),
+    ("The queen invited the tailor to sit at her table.", "ComeHereGesture"),
+    ("The mother followed the ship with her eyes until it was gone.", "FollowGesture"),
+    ("'I cannot get up,' said the old man.", "NoGesture"),
+    ("'Will you not stay with us?' asked the dwarfs.", "NoGesture"),
 ])
 def test_kinds_of_false_positive_remove_the_gesture(library_annotator, text, gone):
     got = _all(library_annotator, text)
@@ -47,6 +51,12 @@ def test_kinds_of_false_positive_remove_the_gesture(library_annotator, text, gon
     ("The soldier could not help staring at the golden bird.", "LookGesture"),
     ("Then the old wolf glared at the three little pigs.", "LookGesture"),
     ("The poor tailor did not know what to do.", "ShrugGesture"),
+    ("The king invited all the people of the town to the feast.", "ComeHereGesture"),
+    ("The old shepherd followed the children into the wood.", "FollowGesture"),
+    ("'We will not open the gate,' cried the soldiers.", "NoGesture"),
+    ("'I shall not marry him,' said the princess.", "NoGesture"),
+    ("'Thou art tired,' said the fairy; 'go and look under the bed.'", "LookGesture"),
+    ("The children were so happy that they danced with joy.", "CheerGesture"),
 ])
 def test_the_same_words_in_the_scene_keep_the_gesture(library_annotator, text, kept):
     got = _all(library_annotator, text)
