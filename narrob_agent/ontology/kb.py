@@ -673,7 +673,8 @@ class KnowledgeBase:
 def open_kb(path: str | os.PathLike[str] | None = None, *, lock_timeout_s: float = storage.LOCK_TIMEOUT_S) -> KnowledgeBase:
     """Open the knowledge base in folder ``path``.
 
-    ``None`` opens the per-user copy (``data_dir()/"kb"``). A missing or empty folder is first
+    ``None`` opens the per-user copy (``data_dir()/"kb"``), brought up to date with the
+    built-in one while the user has not changed it. A missing or empty folder is first
     filled with a copy of the built-in one (``kb/owl/``), so the shipped files never change.
     A folder with other files but no ``narrob.owl`` is refused.
     """
@@ -687,4 +688,11 @@ def open_kb(path: str | os.PathLike[str] | None = None, *, lock_timeout_s: float
             storage.initialise(folder)
         except OSError as exc:
             raise os_error(exc, "cannot make a new knowledge base", folder) from None
+    elif path is None:
+        # The per-user copy follows a newer built-in KB (an upgrade's gestures) while the
+        # user has not changed it; a copy with the user's own gestures is left alone.
+        try:
+            storage.refresh_builtin(folder)
+        except OSError as exc:
+            raise os_error(exc, "cannot update the knowledge base", folder) from None
     return KnowledgeBase(folder, lock_timeout_s=lock_timeout_s)

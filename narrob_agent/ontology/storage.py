@@ -13,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import errno
 import fcntl
+import hashlib
 import os
 import shutil
 import time
@@ -155,6 +156,14 @@ def is_empty_dir(folder: Path) -> bool:
     return folder.is_dir() and not any(p for p in folder.iterdir() if p.name not in (LOCK_NAME, CACHE_DIR))
 
 
+#: Beside a copy of the built-in KB: the sha256 of the built-in narrob.owl it was copied from.
+BUILTIN_STAMP = ".builtin"
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
 def initialise(folder: Path, source: Path | None = None) -> None:
     """Fill an empty or missing ``folder`` with a copy of the built-in KB (``kb/owl/``)."""
     source = source or builtin_owl_dir()
@@ -165,14 +174,42 @@ def initialise(folder: Path, source: Path | None = None) -> None:
     with locked(folder):
         if (folder / OWL_NAME).exists():  # another process initialised it meanwhile
             return
-        (folder / RECORDINGS).mkdir(exist_ok=True)
-        for rec in sorted((source / RECORDINGS).glob("*.json")):
-            write_atomic(folder / RECORDINGS / rec.name, rec.read_bytes())
-        fsync_dir(folder / RECORDINGS)
-        # The ontology last: it is what makes the folder a knowledge base.
-        tmp = folder / f".{OWL_NAME}.init.tmp"
-        shutil.copyfile(source / OWL_NAME, tmp)
-        with open(tmp, "rb") as handle:
-            os.fsync(handle.fileno())
-        os.replace(tmp, folder / OWL_NAME)
-        fsync_dir(folder)
+        _copy_builtin(folder, source)
+
+
+def refresh_builtin(folder: Path, source: Path | None = None) -> bool:
+    """Bring an untouched copy of the built-in KB up to a newer built-in one; True if it did.
+
+    A copy the user has changed (a gesture learned, renamed or deleted: its narrob.owl is no
+    longer the one it was copied from) is left alone, as is a folder with no stamp.
+    """
+    source = source or builtin_owl_dir()
+    stamp = folder / BUILTIN_STAMP
+    try:
+        copied_from = stamp.read_text("ascii").strip()
+        shipped = _sha256(source / OWL_NAME)
+        if copied_from == shipped or _sha256(folder / OWL_NAME) != copied_from:
+            return False
+    except OSError:
+        return False
+    with locked(folder):
+        if _sha256(folder / OWL_NAME) != copied_from:  # changed by another process meanwhile
+            return False
+        _copy_builtin(folder, source)
+    return True
+
+
+def _copy_builtin(folder: Path, source: Path) -> None:
+    """Copy the built-in KB into ``folder`` (the caller holds its lock): recordings first."""
+    (folder / RECORDINGS).mkdir(exist_ok=True)
+    for rec in sorted((source / RECORDINGS).glob("*.json")):
+        write_atomic(folder / RECORDINGS / rec.name, rec.read_bytes())
+    fsync_dir(folder / RECORDINGS)
+    # The ontology last: it is what makes the folder a knowledge base.
+    tmp = folder / f".{OWL_NAME}.init.tmp"
+    shutil.copyfile(source / OWL_NAME, tmp)
+    with open(tmp, "rb") as handle:
+        os.fsync(handle.fileno())
+    os.replace(tmp, folder / OWL_NAME)
+    write_atomic(folder / BUILTIN_STAMP, _sha256(source / OWL_NAME).encode("ascii"))
+    fsync_dir(folder)

@@ -326,3 +326,28 @@ def test_an_acquisition_dialog_saves_its_gesture_after_another_process_changed_t
         agent.close()
     again = open_kb(builtin_kb.folder)
     assert again.find(label="sob") and again.find(label="beckoning wave")
+
+
+def test_an_untouched_per_user_copy_follows_a_newer_builtin_kb(tmp_path):
+    """An upgrade's gestures reach a user who has not changed their knowledge base; a user's
+    own changes are never overwritten."""
+    import shutil
+
+    from narrob_agent.ontology import storage
+
+    shipped = tmp_path / "shipped"
+    shutil.copytree(storage.builtin_owl_dir(), shipped, ignore=shutil.ignore_patterns(".*"))
+    mine, theirs = tmp_path / "mine", tmp_path / "theirs"
+    storage.initialise(mine, shipped)
+    storage.initialise(theirs, shipped)
+    (theirs / storage.OWL_NAME).write_bytes((theirs / storage.OWL_NAME).read_bytes() + b"\n<!-- learned -->\n")
+    assert not storage.refresh_builtin(mine, shipped)  # nothing new yet
+
+    newer = (shipped / storage.OWL_NAME).read_bytes() + b"\n<!-- a newer release -->\n"
+    (shipped / storage.OWL_NAME).write_bytes(newer)
+    assert storage.refresh_builtin(mine, shipped)
+    assert (mine / storage.OWL_NAME).read_bytes() == newer
+    assert not storage.refresh_builtin(mine, shipped)  # up to date now
+    before = (theirs / storage.OWL_NAME).read_bytes()
+    assert not storage.refresh_builtin(theirs, shipped)
+    assert (theirs / storage.OWL_NAME).read_bytes() == before
