@@ -57,7 +57,7 @@ POLITE = tuple(sorted((tuple(p.split()) for p in (
 #: Verbs that ask for a story, and those that ask for a gesture.
 TELL_VERBS = frozenset("tell read narrate recite share telling reading".split())
 HEAR_VERBS = frozenset("hear listen have".split())
-SHOW_VERBS = frozenset("show perform demonstrate make do".split())
+SHOW_VERBS = frozenset("show perform demonstrate make do showing performing doing".split())
 #: Who a story is told to: dropped after the verb or after "to" / "for".
 AUDIENCE = frozenset("me us them him her everyone everybody all class children kids pupils students "
                      "group boys girls friends son daughter little ones young people you".split())
@@ -132,7 +132,10 @@ class Reading:
 #: "would you be so good as to", "could you be kind enough to": any adjective in the frame.
 _BE_SO = re.compile(r"^(?:(?:would|could|will|can) you |)be (?:so |as |very )?[a-z]+ (?:(?:as|enough) )?to |"
                     r"^(?:i|we) (?:was |were |am |are |would be |had been )?(?:hoping|wondering|wishing|thinking)"
-                    r"(?: if| that| whether)? you (?:might|could|would|can|will|may) ")
+                    r"(?: if| that| whether)? you (?:might|could|would|can|will|may) |"
+                    r"^if (?:it is|it's) not (?:too much )?(?:trouble|a problem) |^if (?:possible|you can|you could) |"
+                    r"^(?:i|we)(?: would|'d) (?:love|like) (?:for )?you to ")
+
 #: A time or place said after the request ("before lunch", "after the break"): no content.
 _TRAILING_PP = re.compile(r"\s(?:before|after|until|during|at) (?:the |our |my )?[a-z]+(?: [a-z]+)?$")
 #: What may follow a story named without a verb ("the kitten one would be best").
@@ -519,8 +522,9 @@ class Rephraser:
         if found:
             return Reading(f"tell story {found}", True)
         if storyish:
-            # Not a title: a story by what it is like ("a story about a cat for the kids").
-            return Reading(f"tell story {' '.join(content)}", False)
+            # Not a title: a story by what it is like ("a short tale for the kids"); first,
+            # as a request for a story it is (an answer that finds none is weak).
+            return Reading(f"tell story {' '.join(content)}", True)
         return None
 
     def _show(self, verb: str, rest: list[str]) -> Reading | None:
@@ -554,7 +558,10 @@ class Rephraser:
         from rapidfuzz.distance import DamerauLevenshtein
 
         labels = [e.label for e in self.lexicon.entries if e.kind == "Gesture"]
+        if len(content) == 1 and content[0].endswith("ing") and content[0][:-3] in labels:
+            content = [content[0][:-3]]  # "the thinking gesture"
         said = " ".join(content)
+
         near = [label for label in labels if said not in labels and len(said) >= 4 and
                 DamerauLevenshtein.distance(said, label) <= 1]
         if len(near) == 1:

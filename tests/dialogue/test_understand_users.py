@@ -103,7 +103,7 @@ def test_questions_about_every_story_or_without_a_story_are_no_one_storys_proper
 
 def test_show_requests_name_the_gesture_after_the_sentence_as_said(rephraser):
     out = rephraser.rewrite("could you do the crying one for us", {}, "global")
-    assert [(r.text, r.first) for r in out] == [("show me the crying gesture", False)]
+    assert [(r.text, r.first) for r in out] == [("show me the cry gesture", False)]
 
 
 def test_nothing_is_rewritten_while_the_robot_waits_for_an_answer(rephraser):
