@@ -59,6 +59,10 @@ class GestureConfig:
             a quotation: the speaker's own will negated ("I will not open the door", "we
             should not like that"); a question ("will you not come?"), a fact ("I cannot get
             up") or "never" is none.
+        guided_senses: a verb with the sense of a motion label among its senses (not only its
+            most frequent one) fires that label when its frame is that sense's: a person led
+            somewhere ("conducted her to the seat", "took her into her chamber", "she was
+            conducted to the Prince": lead.v.01 "Somebody ----s somebody PP").
         context: drop a match that the sentence around it contradicts (see
             :meth:`GestureMatcher.veto`: negation, ceasing, a simile, a word used in another
             sense, a command word that is not a command).
@@ -72,6 +76,7 @@ class GestureConfig:
     context: bool = True
     attending_kinds: bool = True
     spoken_refusals: bool = True
+    guided_senses: bool = True
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.t_sim <= 1.0:
@@ -335,6 +340,8 @@ class GestureMatcher:
             i += n
         if self.config.context and self.config.spoken_refusals:
             found += [(rank[tag.trigger_index], tag) for tag in self._spoken_refusals(sentence, found)]
+        if self.config.context and self.config.guided_senses:
+            found += [(rank[tag.trigger_index], tag) for tag in self._guided(sentence, found, covered)]
         if self.config.context:
             found = [(r, tag) for r, tag in found if not self.veto(sentence, tag)]
         senses = self.lexicon.senses if self.config.phrase_senses else self.lexicon.word_senses
@@ -381,6 +388,45 @@ class GestureMatcher:
                 return [GestureTag(entry.gesture, k, tok.text, 1.0, reason, method="label", label=entry.text,
                                    span_end=k + 1)]
         return []
+
+    def _guided(self, sentence: Sentence, found: list[tuple[int, GestureTag]], covered: set[int]) -> list[GestureTag]:
+        """Tags of ``GestureConfig.guided_senses``: a person taken to a place."""
+        tokens = sentence.tokens
+        kids = sentence.children()
+        labels = {name: e for name, e in self.lexicon.word_senses.items()
+                  if self.scorer.wn.synset(name).lexname() == "verb.motion"
+                  and any(f.endswith("somebody") for lemma in self.scorer.wn.synset(name).lemmas()
+                          for f in lemma.frame_strings())}
+        if not labels:
+            return []
+        out = []
+        for tok in tokens:
+            if tok.pos != "VERB" or tok.i in covered or any(t.trigger_index == tok.i for _r, t in found):
+                continue
+            senses = {s.name() for s in self.scorer.wn.synsets(tok.lemma.lower(), "v")}
+            entry = next((e for name, e in labels.items() if name in senses), None)
+            if entry is None or any(t.gesture == entry.gesture for _r, t in found):
+                continue
+            passive = any(tokens[c].dep in ("nsubjpass", "nsubj:pass") for c in kids[tok.i])
+            person = [c for c in kids[tok.i] if tokens[c].dep in (("nsubjpass", "nsubj:pass") if passive
+                                                                     else ("obj", "dobj"))]
+            if not any(self._person(tokens[c]) for c in person):
+                continue
+            if not any(tokens[c].dep == "prep" and tokens[c].lemma.lower() in ("to", "into") for c in kids[tok.i]):
+                continue
+            reason = f"'{tok.text}' takes a person to a place: a sense of label '{entry.text}' ({entry.synset})"
+            out.append(GestureTag(entry.gesture, tok.i, tok.text, 1.0, reason, method="similarity", label=entry.text,
+                                  span_end=tok.i + 1))
+            break
+        return out
+
+    @staticmethod
+    def _person(tok: Token) -> bool:
+        if tok.pos == "PRON":
+            return tok.lemma.lower() not in ("it", "this", "that", "which", "what")
+        if tok.pos == "PROPN":
+            return True
+        return tok.pos == "NOUN" and _noun_lexname(tok.lemma.lower()) == "noun.person"
 
     def _best_for_verb(self, lemma: str, senses: dict[str, LabelEntry]) -> tuple[float, LabelEntry | None, str | None]:
         key = (lemma, senses is self.lexicon.senses)

@@ -57,10 +57,16 @@ def test_kinds_of_false_positive_remove_the_gesture(library_annotator, text, gon
     ("'I shall not marry him,' said the princess.", "NoGesture"),
     ("'Thou art tired,' said the fairy; 'go and look under the bed.'", "LookGesture"),
     ("The children were so happy that they danced with joy.", "CheerGesture"),
+    ("The old servant conducted the guests to the great hall.", "FollowGesture"),
 ])
 def test_the_same_words_in_the_scene_keep_the_gesture(library_annotator, text, kept):
     got = _all(library_annotator, text)
     assert kept in got, got
+
+
+def test_a_sense_of_leading_needs_a_person_taken_somewhere(library_annotator):
+    assert "FollowGesture" not in _all(library_annotator, "The old servant conducted the business of the house.")
+    assert "FollowGesture" not in _all(library_annotator, "The miller took the sack to the mill.")
 
 
 def test_not_knowing_a_fact_or_a_person_is_no_shrug(library_annotator):
