@@ -13,6 +13,11 @@ Run: .venv/bin/python benchmarks/eval_performance.py [--part gestures|motion|voi
   of a labelled file that is not a labelled candidate counts as "no gesture". The held-out
   split is scored only with ``--heldout`` (run it once); ``--heldout2`` scores
   labels_heldout2.jsonl (every sentence of five more tales, labelled blind; run it once).
+  ``--split SPLIT --tales PREFIX,...`` scores only the chosen tales of a split (file-name
+  prefixes); with ``--loto`` they join the leave-one-tale-out folds. heldout2 is split for
+  good: development = perrault_cinderilla, andersen_the_swineherd, grimm_snow_white;
+  final = andersen_the_emperor, grimm_the_travelling_musicians (scored once, by the
+  coordinator, never with ``--show`` or ``--loto``).
 * motion: each story told on the simulated Pepper and rendered small; the share of frames
   whose picture does not change, the longest still stretch while speaking, and the seconds
   a gesture is held with no speech, for the three built-in stories and three shared tales.
