@@ -19,6 +19,7 @@ A fitted model is saved as ``.npz`` (numbers and strings only, read with
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 from pathlib import Path
@@ -150,8 +151,13 @@ def crop_hands(images, size: int = 30, band_m: float = 0.06, upright: bool = Tru
     return crops, found
 
 
+@functools.lru_cache(maxsize=4)
 def _all_coords(size: int, max_features: int | None):
-    """Feature types (m,) and coordinates (m, object) of an evenly spread subset, per template."""
+    """Feature types (m,) and coordinates (m, object) of an evenly spread subset, per template.
+
+    Remembered (read-only): listing every feature of a 30x30 square takes seconds, and each
+    training asks again for the same ones.
+    """
     from skimage.feature import haar_like_feature_coord
 
     types, coords = [], []
@@ -162,7 +168,10 @@ def _all_coords(size: int, max_features: int | None):
             c, t = c[keep], t[keep]
         coords.append(c)
         types.append(t)
-    return np.concatenate(types), np.concatenate(coords)
+    all_types, all_coords = np.concatenate(types), np.concatenate(coords)
+    all_types.flags.writeable = False
+    all_coords.flags.writeable = False
+    return all_types, all_coords
 
 
 def haar_features(crops: np.ndarray, feature_types: np.ndarray, feature_coords: np.ndarray) -> np.ndarray:
