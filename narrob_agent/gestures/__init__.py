@@ -12,8 +12,9 @@ playback), the records they write and read, and DTW distances between gestures.
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from narrob_agent._lazy import lazy_exports
 
 if TYPE_CHECKING:
     from narrob_agent.gestures.commands import CommandConfig, CommandEvent, CommandRecognizer
@@ -41,17 +42,7 @@ _HOME = {
 }
 
 
-def __getattr__(name: str) -> Any:
-    home = _HOME.get(name)
-    if home is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"{__name__}.{home}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_HOME))
+__getattr__, __dir__ = lazy_exports(__name__, _HOME)
 
 
 __all__ = [

@@ -11,8 +11,9 @@ Nothing outside this package imports owlready2 or rdflib.
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from narrob_agent._lazy import lazy_exports
 
 if TYPE_CHECKING:
     from narrob_agent.ontology.kb import Agreement, KnowledgeBase, open_kb
@@ -29,17 +30,7 @@ _HOME = {
 }
 
 
-def __getattr__(name: str) -> Any:
-    home = _HOME.get(name)
-    if home is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"{__name__}.{home}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_HOME))
+__getattr__, __dir__ = lazy_exports(__name__, _HOME)
 
 
 __all__ = ["open_kb", "find_story", "match_story", "KnowledgeBase", "GestureInfo", "LabelInfo", "Concept", "Agreement",
