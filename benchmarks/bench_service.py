@@ -59,13 +59,16 @@ def cpu_seconds(pid: int) -> float:
 
 
 async def client(url: str, k: int, turns: int, pace_s: float, out: list[tuple[float, bool]], errors: list[str],
-                 agent_ms: list[float]) -> None:
+                 agent_ms: list[float], in_step: bool = False) -> None:
     import websockets
 
     ws_url = "ws" + url[4:] + f"/api/sessions/bench-{k}/stream"
     async with websockets.connect(ws_url, max_size=None) as ws:
         json.loads(await ws.recv())  # hello
-        await asyncio.sleep(pace_s * (k % 10) / 10)  # the clients do not all start in step
+        # Independent users: each client at its own phase of the period (seeded, so every run
+        # is the same). In step: ten phases only, so five clients send at the same instant.
+        phase = (k % 10) / 10 if in_step else float(np.random.default_rng(k).uniform())
+        await asyncio.sleep(pace_s * phase)
         for n in range(turns):
             t0 = time.perf_counter()
             await ws.send(json.dumps({"type": "turn", "text": TURNS[(k + n) % len(TURNS)], "id": n}))
@@ -81,13 +84,14 @@ async def client(url: str, k: int, turns: int, pace_s: float, out: list[tuple[fl
             await asyncio.sleep(max(0.0, pace_s - (time.perf_counter() - t0)))
 
 
-async def load(url: str, clients: int, turns: int, pace_s: float, pid: int | None = None) -> dict:
+async def load(url: str, clients: int, turns: int, pace_s: float, pid: int | None = None,
+               in_step: bool = False) -> dict:
     latencies: list[tuple[float, bool]] = []
     errors: list[str] = []
     agent_ms: list[float] = []
     cpu0 = cpu_seconds(pid) if pid is not None else 0.0
     t0 = time.perf_counter()
-    await asyncio.wait_for(asyncio.gather(*(client(url, k, turns, pace_s, latencies, errors, agent_ms)
+    await asyncio.wait_for(asyncio.gather(*(client(url, k, turns, pace_s, latencies, errors, agent_ms, in_step)
                                             for k in range(clients))), timeout=600)
     wall = time.perf_counter() - t0
     cpu = cpu_seconds(pid) - cpu0 if pid is not None else float("nan")
@@ -99,8 +103,9 @@ async def load(url: str, clients: int, turns: int, pace_s: float, pid: int | Non
             "agent_p50": float(np.percentile(agent_ms, 50)), "agent_p99": float(np.percentile(agent_ms, 99))}
 
 
-#: (label, seconds between one client's turns, turns per client: None for --turns).
-RUNS = (("paced, 5 turns/s each", 0.2, None), ("chat-like, 1 turn/s each", 1.0, 20), ("flat out", 0.0, None))
+#: (label, seconds between one client's turns, turns per client: None for --turns, in step).
+RUNS = (("paced, 5 turns/s each", 0.2, None, False), ("paced, in step (5 clients at once)", 0.2, None, True),
+        ("chat-like, 1 turn/s each", 1.0, 20, False), ("flat out", 0.0, None, False))
 
 
 def bench_turns(clients: int, turns: int) -> list[list]:
@@ -109,9 +114,9 @@ def bench_turns(clients: int, turns: int) -> list[list]:
         proc, url = start_server(Path(tmp), turn_rate=1000.0)
         try:
             asyncio.run(load(url, 2, 5, 0.0))  # warm-up: the first turns load the dialogue's parts
-            for label, pace, count in RUNS:
+            for label, pace, count, in_step in RUNS:
                 load_avg = os.getloadavg()[0]
-                r = asyncio.run(load(url, clients, count or turns, pace, proc.pid))
+                r = asyncio.run(load(url, clients, count or turns, pace, proc.pid, in_step))
                 rows.append([label, clients, r["turns"], r["errors"], f"{r['rate']:.0f}", f"{r['p50']:.2f}",
                              f"{r['p99']:.2f}", f"{r['still_p99']:.2f}", f"{r['max']:.1f}", f"{r['agent_p50']:.2f}",
                              f"{r['agent_p99']:.2f}", f"{r['server_cpu_ms']:.2f}", f"{load_avg:.1f}"])

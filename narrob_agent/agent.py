@@ -222,15 +222,19 @@ class Agent:
         """One user turn, with every action carried out and every outcome answered. Returns
         promptly: a story it starts goes on in the background."""
         self._abort.clear()
-        replies, done = self._answer(session_id, [self.engine.turn(session_id, text)])
-        return AgentTurn(tuple(replies), tuple(done), self.engine.state(session_id))
+        replies, done, state = self._answer(session_id, [self.engine.turn(session_id, text)])
+        return AgentTurn(tuple(replies), tuple(done), state)
 
-    def _answer(self, session_id: str, pending: list[TurnResult]) -> tuple[list[str], list[A.Action]]:
+    def _answer(self, session_id: str, pending: list[TurnResult]) -> tuple[list[str], list[A.Action], str]:
+        """Answer ``pending`` and the outcomes of the actions they ask for: the replies, the
+        actions done and the state after the last answer."""
         replies: list[str] = []
         done: list[A.Action] = []
         rounds = 0
+        state = pending[0].state
         while pending:
             result = pending.pop(0)
+            state = result.state
             rounds += 1
             if result.reply:
                 replies.append(result.reply)
@@ -239,19 +243,18 @@ class Agent:
                 for outcome, predicates in self._carry_out(session_id, action):
                     if rounds < MAX_ROUNDS:
                         pending.append(self.engine.report(session_id, outcome, predicates))
-        return replies, done
+        return replies, done, state
 
     def _report_later(self, session: str, outcome: str, predicates: dict | None = None) -> None:
         """An outcome that happened between turns: its replies and state go to subscribers."""
         before = self.engine.state(session)
         try:
-            replies, _done = self._answer(session, [self.engine.report(session, outcome, predicates)])
+            replies, _done, after = self._answer(session, [self.engine.report(session, outcome, predicates)])
         except Exception:
             log.exception("reporting %r failed", outcome)
             return
         for reply in replies:
             self._publish(AgentEvent(session, "reply", text=reply))
-        after = self.engine.state(session)
         if after != before:
             self._publish(AgentEvent(session, "state", state=after))
 
@@ -305,6 +308,7 @@ class Agent:
                 except Exception:
                     log.warning("a live capture did not stop cleanly", exc_info=True)
         self._captures.clear()
+        self.engine.store.close()
         if self._owns_robot and self.robot is not None:
             self.robot.close()
 

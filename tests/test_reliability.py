@@ -326,6 +326,41 @@ def test_a_session_log_that_is_a_symlink_is_not_written_through(tmp_path):
     assert victim.read_text() == "precious\n"
 
 
+def test_a_session_log_deleted_or_replaced_between_turns_loses_no_turn(tmp_path):
+    from narrob_agent.dialogue.events import SessionStore, UserSaid
+    from narrob_agent.errors import NarrobError
+
+    store = SessionStore(tmp_path)  # keeps the log open between saves
+    events = [UserSaid("one")]
+    store.save("s", events)
+    (tmp_path / "s.jsonl").unlink()  # someone clears the log while the session goes on
+    events.append(UserSaid("two"))
+    store.save("s", events)
+    assert [e.text for e in SessionStore(tmp_path).load("s")] == ["one", "two"]
+    victim = tmp_path / "victim.txt"
+    victim.write_text("precious\n")
+    (tmp_path / "s.jsonl").unlink()
+    (tmp_path / "s.jsonl").symlink_to(victim)
+    events.append(UserSaid("three"))
+    with pytest.raises(NarrobError, match="symbolic link"):
+        store.save("s", events)
+    assert victim.read_text() == "precious\n"
+
+
+def test_more_sessions_than_the_store_keeps_open_are_all_saved(tmp_path):
+    from narrob_agent.dialogue import events as ev
+
+    store = ev.SessionStore(tmp_path)
+    logs = {f"s{k}": [] for k in range(ev.OPEN_SESSIONS + 6)}
+    for turn in range(3):
+        for name, log in logs.items():
+            log.append(ev.UserSaid(f"{name} {turn}"))
+            store.save(name, log)
+    store.close()
+    fresh = ev.SessionStore(tmp_path)
+    assert all([e.text for e in fresh.load(name)] == [f"{name} {t}" for t in range(3)] for name in logs)
+
+
 # ---------------------------------------------------------------------------------------
 # 5. Timestamps checked at the source (and 15.2: the unit)
 

@@ -11,11 +11,14 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import errno
 import fcntl
 import json
 import os
 import re
+import threading
 import time
+from collections import OrderedDict
 from dataclasses import dataclass, fields
 from pathlib import Path
 
@@ -180,6 +183,8 @@ class SessionStore:
         # id -> events other processes wrote to the log since this store loaded it: kept in
         # every rewrite (compaction) this store makes, so their turns are never dropped.
         self._others: dict[str, list[Event]] = {}
+        self._handles: OrderedDict[str, _Open] = OrderedDict()  # open lock files, least recent first
+        self._handles_lock = threading.Lock()
 
     def path(self, session_id: str) -> Path | None:
         check_session_id(session_id)
@@ -197,9 +202,9 @@ class SessionStore:
         self._check_link(path)
         if not path.exists():
             return []
-        with self._lock(session_id) as fd:
+        with self._lock(session_id) as handle:
             data = self._read(path)
-            writes, rewrites = _counters(fd)
+            writes, rewrites = _counters(handle.lock_fd)
         events, complete = self._parse(path, data)
         self._seen[session_id] = (writes, rewrites, len(data))
         self._others[session_id] = []
@@ -249,36 +254,96 @@ class SessionStore:
 
     @contextlib.contextmanager
     def _lock(self, session_id: str):
-        assert self.folder is not None
-        lock_path = self.folder / f".{session_id}.lock"
-        try:
-            self.folder.mkdir(parents=True, exist_ok=True)
-            fd = os.open(lock_path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644)
-        except OSError as exc:
-            raise NarrobError(f"{lock_path}: cannot lock the session log ({exc.strerror or exc})") from None
-        try:
-            deadline = time.monotonic() + LOCK_TIMEOUT_S
-            while True:
+        """Hold the session's log against other processes (``flock`` on ``.<id>.lock``) and
+        other threads; yields its :class:`_Open` handle.
+
+        Another process's hold is waited for up to :data:`LOCK_TIMEOUT_S`. The lock file and
+        the log stay open between turns (a few sessions' worth, the least recently used closed
+        first): a turn's save is then a handful of system calls on open descriptors, not a
+        dozen path lookups, which cost milliseconds a turn in the service.
+        """
+        for _ in range(3):
+            handle = self._handle(session_id)
+            handle.mutex.acquire()
+            try:
+                if handle.closed:  # closed by another thread making room: open it again
+                    continue
+                if handle.depth == 0 and not self._flock(session_id, handle):
+                    continue
+                handle.depth += 1
                 try:
-                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-                    break
-                except BlockingIOError:
-                    if time.monotonic() > deadline:
-                        raise NarrobError(f"session {session_id}: another process has held its log for more "
-                                          f"than {LOCK_TIMEOUT_S:g} s; try again") from None
-                    time.sleep(0.005)
-            yield fd
-        finally:
-            os.close(fd)  # closing releases the lock
+                    yield handle
+                finally:
+                    handle.depth -= 1
+                    if handle.depth == 0:
+                        fcntl.flock(handle.lock_fd, fcntl.LOCK_UN)
+                return
+            finally:
+                handle.mutex.release()
+        raise NarrobError(f"session {session_id}: its lock file keeps disappearing")
+
+    @staticmethod
+    def _flock(session_id: str, handle: _Open) -> bool:
+        """Take the lock file; False when it turned out deleted (the handle is closed then)."""
+        deadline = time.monotonic() + LOCK_TIMEOUT_S
+        while True:
+            try:
+                fcntl.flock(handle.lock_fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if time.monotonic() > deadline:
+                    raise NarrobError(f"session {session_id}: another process has held its log for more "
+                                      f"than {LOCK_TIMEOUT_S:g} s; try again") from None
+                time.sleep(0.005)
+        if os.fstat(handle.lock_fd).st_nlink == 0:
+            # The lock file was deleted (the folder cleared): others lock a new one.
+            fcntl.flock(handle.lock_fd, fcntl.LOCK_UN)
+            handle.close_locked()
+            return False
+        return True
+
+    def _handle(self, session_id: str) -> _Open:
+        """The session's open lock file (opened, and the folder made, the first time)."""
+        assert self.folder is not None
+        with self._handles_lock:
+            handle = self._handles.get(session_id)
+            if handle is not None and not handle.closed:
+                self._handles.move_to_end(session_id)
+                return handle
+            lock_path = self.folder / f".{session_id}.lock"
+            try:
+                self.folder.mkdir(parents=True, exist_ok=True)
+                fd = os.open(lock_path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644)
+            except OSError as exc:
+                raise NarrobError(f"{lock_path}: cannot lock the session log ({exc.strerror or exc})") from None
+            handle = self._handles[session_id] = _Open(fd)
+            # Make room: close the least recently used handles nobody holds right now.
+            for name in list(self._handles)[:max(0, len(self._handles) - OPEN_SESSIONS)]:
+                stale = self._handles[name]
+                if stale.mutex.acquire(blocking=False):
+                    try:
+                        if stale.depth == 0:
+                            stale.close_locked()
+                            del self._handles[name]
+                    finally:
+                        stale.mutex.release()
+        return handle
+
+    def close(self) -> None:
+        """Close the open lock files and logs (the store opens them again when used)."""
+        with self._handles_lock:
+            handles = list(self._handles.values())
+            self._handles.clear()
+        for handle in handles:
+            handle.close()
 
     def save(self, session_id: str, events: list[Event]) -> None:
         path = self.path(session_id)
         if path is None:
             return
-        self._check_link(path)
         try:
-            with self._lock(session_id) as fd:
-                self._save_locked(session_id, path, events, fd)
+            with self._lock(session_id) as handle:
+                self._save_locked(session_id, path, events, handle)
         except OSError as exc:
             raise NarrobError(f"{path}: cannot write the session log ({exc.strerror or exc})") from None
 
@@ -286,7 +351,10 @@ class SessionStore:
         """Note the events other processes wrote to the log since this store last read or
         wrote it (in ``_others``)."""
         seen = self._seen.get(session_id)
-        if (seen is not None and seen[:2] == (writes, rewrites)) or not path.exists():
+        if seen is not None and seen[:2] == (writes, rewrites):
+            return
+        self._check_link(path)  # before reading through it
+        if not path.exists():
             return
         data = self._read(path)
         others = self._others.setdefault(session_id, [])
@@ -302,31 +370,56 @@ class SessionStore:
         if len(others) > MAX_EVENTS:
             others[:] = compact(others, history=MAX_EVENTS // 10)
 
-    def _save_locked(self, session_id: str, path: Path, events: list[Event], fd: int) -> None:
-        writes, rewrites = _counters(fd)
+    def _save_locked(self, session_id: str, path: Path, events: list[Event], handle: _Open) -> None:
+        writes, rewrites = _counters(handle.lock_fd)
         self._foreign(session_id, path, writes, rewrites)
         count, last = self._saved.get(session_id, (-1, None))
-        appendable = (0 <= count <= len(events) and path.exists()
-                      and (count == 0 or events[count - 1] is last))
-        if appendable:
-            if count < len(events):
-                lines = [json.dumps(e.to_json(), ensure_ascii=False) for e in events[count:]]
-                out = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_NOFOLLOW)
-                with os.fdopen(out, "a", encoding="utf-8") as handle:
-                    handle.write("\n".join(lines) + "\n")
-        else:
+        size = None
+        if 0 <= count <= len(events) and (count == 0 or events[count - 1] is last):
+            size = self._append(path, handle, rewrites, events[count:])
+        if size is None:
+            self._check_link(path)
             header = json.dumps({"format": FORMAT, "version": VERSION, "session": session_id})
             # Other processes' events stay in the log, after ours (their turns are not lost).
             lines = [json.dumps(e.to_json(), ensure_ascii=False)
                      for e in list(events) + self._others.get(session_id, [])]
             # No fsync: the log is rewritten after every turn, and fsync would cost several
             # milliseconds a turn; a reader or a killed process still never sees a part.
-            atomic_write_text(path, "\n".join([header] + lines) + "\n", fsync=False)
+            text = "\n".join([header] + lines) + "\n"
+            atomic_write_text(path, text, fsync=False)
+            handle.drop_log()  # the old file is gone: the next append opens the new one
             rewrites += 1
+            size = len(text.encode("utf-8"))
         writes += 1
-        os.pwrite(fd, f"{writes} {rewrites}\n".ljust(40).encode(), 0)
-        self._seen[session_id] = (writes, rewrites, path.stat().st_size)
+        os.pwrite(handle.lock_fd, f"{writes} {rewrites}\n".ljust(40).encode(), 0)
+        self._seen[session_id] = (writes, rewrites, size)
         self._saved[session_id] = (len(events), events[-1] if events else None)
+
+    @staticmethod
+    def _append(path: Path, handle: _Open, rewrites: int, new: list[Event]) -> int | None:
+        """Append ``new`` to the log through its open descriptor; the log's size after, or
+        None when the log must be rewritten instead (gone, or replaced since it was opened)."""
+        if handle.log_fd is None or handle.log_rewrites != rewrites:
+            handle.drop_log()
+            try:
+                fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_NOFOLLOW)
+            except FileNotFoundError:
+                return None
+            except OSError as exc:
+                if exc.errno == errno.ELOOP:
+                    raise NarrobError(f"{path}: the session log is a symbolic link; refusing to use it "
+                                      "(remove the link, or point --sessions at the real folder)") from None
+                raise
+            handle.log_fd, handle.log_rewrites = fd, rewrites
+        if new:
+            data = ("\n".join(json.dumps(e.to_json(), ensure_ascii=False) for e in new) + "\n").encode("utf-8")
+            if os.fstat(handle.log_fd).st_nlink == 0:  # deleted while open: write a new one
+                handle.drop_log()
+                return None
+            view = memoryview(data)
+            while view:
+                view = view[os.write(handle.log_fd, view):]
+        return os.fstat(handle.log_fd).st_size
 
     def sessions(self) -> list[str]:
         if self.folder is None or not self.folder.is_dir():
@@ -336,6 +429,37 @@ class SessionStore:
 
 #: How long a save waits for another process's lock on the same session log (s).
 LOCK_TIMEOUT_S = 10.0
+
+#: Sessions whose lock file and log a store keeps open (two descriptors each).
+OPEN_SESSIONS = 64
+
+
+class _Open:
+    """A session's open lock file and log; ``mutex`` keeps one thread at a time on them
+    (``flock`` does not exclude threads sharing one descriptor)."""
+
+    def __init__(self, lock_fd: int):
+        self.lock_fd = lock_fd
+        self.log_fd: int | None = None
+        self.log_rewrites = -1  # the rewrite count when log_fd was opened
+        self.mutex = threading.RLock()
+        self.depth = 0  # how many times the holding thread has entered the lock
+        self.closed = False
+
+    def drop_log(self) -> None:
+        if self.log_fd is not None:
+            os.close(self.log_fd)
+            self.log_fd = None
+
+    def close(self) -> None:
+        with self.mutex:
+            self.close_locked()
+
+    def close_locked(self) -> None:
+        if not self.closed:
+            self.closed = True
+            self.drop_log()
+            os.close(self.lock_fd)
 
 
 def _counters(fd: int) -> tuple[int, int]:
