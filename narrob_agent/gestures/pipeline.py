@@ -22,7 +22,8 @@ from narrob_agent.robot.joints import REST_POSE
 _REST = np.array([REST_POSE[n] for n in RECORD_JOINTS])
 _PART_COLS = (slice(0, 5), slice(5, 10), slice(10, 12))
 #: The joints the mapping reads (the others are never despiked: nothing uses them).
-_MAPPED = np.array(sorted(set().union(*PART_JOINTS.values())))
+MAPPED_JOINTS: tuple[int, ...] = tuple(sorted(int(j) for j in set().union(*PART_JOINTS.values())))
+_MAPPED = np.array(MAPPED_JOINTS)
 
 
 @dataclass(frozen=True, eq=False)
@@ -282,7 +283,8 @@ def map_to_jsonl(source, pipeline: GesturePipeline, write) -> int:
             write(commands_jsonl(np.array([frame.t_s]), angles[None], np.array([tracked])))
             count += 1
         return count
-    t, pos, quat, conf, oconf = source.arrays()
+    # Only the joints the pipeline reads: a text file's other columns are not converted.
+    t, pos, quat, conf, oconf = source.arrays(joints=MAPPED_JOINTS)
     commands = pipeline.run(times_s=t, positions_m=pos, quaternions=quat, position_confidence=conf,
                             orientation_confidence=oconf)
     for lo in range(0, len(t), MAP_BLOCK):

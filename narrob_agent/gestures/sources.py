@@ -23,14 +23,14 @@ import os
 import stat
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
 
 from narrob_agent import fileio
 from narrob_agent.errors import NarrobError
-from narrob_agent.gestures.skeleton import NITE_JOINTS, SkeletonFrame, part_valid, stack_frames
+from narrob_agent.gestures.skeleton import NITE_JOINTS, PART_JOINTS, SkeletonFrame, part_valid, stack_frames
 from narrob_agent.gestures.textnum import delimited_columns
 
 #: Bytes of one NiTE frame: 15 joints x 9 float64.
@@ -62,6 +62,8 @@ _NITE_FROM_KINECT2 = {
 _NITE_FROM_KINECT1 = dict(_NITE_FROM_KINECT2, NECK="ShoulderCenter", TORSO="Spine")
 KINECT2_INDEX = np.array([KINECT2_JOINTS.index(_NITE_FROM_KINECT2[n]) for n in NITE_JOINTS])
 KINECT1_INDEX = np.array([KINECT1_JOINTS.index(_NITE_FROM_KINECT1[n]) for n in NITE_JOINTS])
+#: The joints that decide whether a frame is tracked (always read).
+_PART_JOINTS = frozenset(int(j) for js in PART_JOINTS.values() for j in js)
 #: Kinect tracking state (0 not tracked, 1 inferred, 2 tracked) as a confidence.
 _STATE_CONFIDENCE = np.array([0.0, 0.5, 1.0])
 
@@ -91,17 +93,22 @@ class SkeletonSource:
         self.truncated_bytes = 0
         self.report = _note
 
-    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def arrays(self, joints: Sequence[int] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                                                   np.ndarray]:
         """All the (remaining) frames at once, as :func:`~narrob_agent.gestures.skeleton.stack_frames`
         gives them: times (n,), positions (n, 15, 3), quaternions (n, 15, 4), both confidences.
 
         Files are parsed in one vectorised pass where the format allows (Kinect v2/v1 text);
         anything irregular is read line by line instead, with the same errors. Counts as iterating.
+        ``joints`` (NiTE indices) are the joints the caller uses: those always include every
+        joint of :data:`~narrob_agent.gestures.skeleton.PART_JOINTS` (which decide whether a frame
+        is tracked); a text file's other joints may be left unread (NaN, confidence 0), their
+        columns checked only to hold the bytes of numbers.
         """
         got = None
         if self._read_arrays is not None and self.frames_read == 0:
             try:
-                got = self._read_arrays()
+                got = self._read_arrays(None if joints is None else sorted(set(joints) | _PART_JOINTS))
             except OSError as exc:
                 raise NarrobError(f"source {self.spec!r}: cannot read ({exc.strerror or exc})") from None
         if got is None:
@@ -347,7 +354,7 @@ def open_source(spec: str, keep_untracked: bool = False, **options) -> SkeletonS
     if live or fast is None or path.stat().st_size > fileio.limit("skeleton"):
         fast = None  # a stream (or a file too big to hold) is read frame by frame
     return SkeletonSource(spec, reader(path), keep_untracked,
-                          read_arrays=None if fast is None else (lambda: fast(path)),
+                          read_arrays=None if fast is None else (lambda joints: fast(path, joints)),
                           timeline=Timeline(spec, unit), live=live)
 
 
@@ -610,16 +617,19 @@ def _kinect1_frames(path: Path) -> Iterator[SkeletonFrame]:
 _NUMBER_BYTES = b"0123456789.-+eE,; \t\r\nnaifNAIFtyTY"
 
 
-def _kinect_arrays(path: Path, sep: str | None, joints: int, index: np.ndarray):
+def _kinect_arrays(path: Path, sep: str | None, joints: int, index: np.ndarray, wanted: list[int] | None = None):
     """:func:`_kinect_frames` for a whole regular file at once, or None when it is not regular
     (mixed widths, a value that is not a number, a non-finite time, not UTF-8): the
     line-by-line reader then gives the answer or the error, naming the line.
 
-    Only the columns of the 15 joints used are converted (by :mod:`~narrob_agent.gestures.textnum`
-    for the usual regular file, else numpy's C parser); the others are checked to hold only the
-    bytes of numbers.
+    Only the columns of the ``wanted`` NiTE joints (None: all 15) are converted (by
+    :mod:`~narrob_agent.gestures.textnum` for the usual regular file, else numpy's C parser);
+    the others are checked to hold only the bytes of numbers, and the joints not wanted are
+    NaN with confidence 0.
     """
-    data = fileio.read_bytes(path, "skeleton", path.name)
+    picked = np.arange(15) if wanted is None else np.asarray(wanted, dtype=np.intp)
+    index = index[picked]
+    data = _file_bytes(path)
     if data.startswith(b"\xef\xbb\xbf"):
         data = data[3:]
     counts_ok = (1 + joints * 4, 1 + joints * 3)
@@ -640,18 +650,32 @@ def _kinect_arrays(path: Path, sep: str | None, joints: int, index: np.ndarray):
         rows = _loadtxt_rows(data, sep, joints, index)
     if rows is None or not len(rows) or not np.isfinite(rows[:, 0]).all():
         return None
-    n = len(rows)
-    # Columns: the time, x y z of the 15 joints, then their 15 tracking states (if any).
+    n, k = len(rows), len(picked)
+    # Columns: the time, x y z of the joints read, then their tracking states (if any).
     times = rows[:, 0].copy()
-    pos = rows[:, 1:46].reshape(n, 15, 3)
-    conf = _state_conf(rows[:, 46:]) if rows.shape[1] == 61 else np.ones((n, 15))
+    read = rows[:, 1:1 + 3 * k].reshape(n, k, 3)
+    states = _state_conf(rows[:, 1 + 3 * k:]) if rows.shape[1] == 1 + 4 * k else np.ones((n, k))
+    if k == 15:
+        pos, conf = read, states
+    else:
+        pos, conf = np.full((n, 15, 3), np.nan), np.zeros((n, 15))
+        pos[:, picked], conf[:, picked] = read, states
     # No orientations in these files: identity, confidence 0 (read-only views, not 100 MB of copies).
     quat = np.broadcast_to(np.array([1.0, 0.0, 0.0, 0.0]), (n, 15, 4))
     return times, pos, quat, conf, np.broadcast_to(0.0, (n, 15))
 
 
+def _file_bytes(path: Path) -> bytes:
+    """A regular file's bytes in one read of its size (fileio's bounded reader gathers chunks
+    and joins them: a second copy of 75 MB); a file that grew past its size is read that way."""
+    with open(path, "rb", buffering=0) as handle:
+        size = os.fstat(handle.fileno()).st_size
+        data = handle.read(size + 1) if size <= fileio.limit("skeleton") else b""
+    return data if 0 < len(data) <= size else fileio.read_bytes(path, "skeleton", path.name)
+
+
 def _columns(joints: int, index: np.ndarray, width: int) -> list[int] | None:
-    """The time's and the 15 used joints' columns of a line of ``width`` values (None: not a frame)."""
+    """The time's and the ``index`` joints' columns of a line of ``width`` values (None: not a frame)."""
     if width not in (1 + joints * 4, 1 + joints * 3):
         return None
     per = 4 if width == 1 + joints * 4 else 3
@@ -707,9 +731,9 @@ def _loadtxt_rows(data: bytes, sep: str | None, joints: int, index: np.ndarray) 
     return rows if len(rows) == len(lines) else None
 
 
-def _kinect2_arrays(path: Path):
-    return _kinect_arrays(path, ",", 25, KINECT2_INDEX)
+def _kinect2_arrays(path: Path, wanted: list[int] | None = None):
+    return _kinect_arrays(path, ",", 25, KINECT2_INDEX, wanted)
 
 
-def _kinect1_arrays(path: Path):
-    return _kinect_arrays(path, None, 20, KINECT1_INDEX)
+def _kinect1_arrays(path: Path, wanted: list[int] | None = None):
+    return _kinect_arrays(path, None, 20, KINECT1_INDEX, wanted)

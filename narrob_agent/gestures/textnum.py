@@ -17,80 +17,94 @@ names the line of any error.
 
 from __future__ import annotations
 
+import os
+import threading
+
 import numpy as np
 
 __all__ = ["delimited_columns"]
 
 _U = np.uint64
-_ZEROS = _U(0x3030303030303030)
-_DOTS = _U(0x2E2E2E2E2E2E2E2E)
-_ONES = _U(0x0101010101010101)
 _HIGH = _U(0x8080808080808080)
-_ALL = _U(0xFFFFFFFFFFFFFFFF)
-_ABOVE_NINE = _U(0x4646464646464646)   # + this sets a byte's top bit when the byte is above '9'
-_ONE, _SIX, _SIXTY_FOUR = _U(1), _U(6), _U(64)
+_BIT4 = _U(0x1010101010101010)
+_NINE_UP = _U(0x7676767676767676)   # + this sets a byte's top bit when the byte (below 0x80) is above 9
+_ONE, _THREE, _FOUR, _FIFTY_TWO = _U(1), _U(3), _U(4), _U(52)
+#: The bytes a file of numbers may hold besides its separator (checked once, before any decoding).
+_NUMBER_BYTES = b"0123456789.-+eE\n"
 
-
-#: By decimals 0..15: the power of ten the digits are divided by.
-_POW10 = 10.0 ** np.arange(16)
 #: Text read per block (whole lines): the arrays stay in the processor's cache.
 _BLOCK_BYTES = 1 << 20
 #: Fields decoded at once (a few hundred kB of temporaries: they stay in the cache).
 _CHUNK = 1 << 14
 
 
+def _masks() -> tuple[np.ndarray, ...]:
+    """By a field's length (0..16 characters after its sign): the bytes of its two 8-byte words
+    that are the field's (the field ends the second word), and the same bytes as '0'."""
+    keep = [(1 << (8 * length)) - 1 << (8 * (16 - length)) for length in range(17)]
+    low = np.array([k & (2 ** 64 - 1) for k in keep], np.uint64)
+    high = np.array([k >> 64 for k in keep], np.uint64)
+    zeros = _U(0x3030303030303030)
+    return low, high, low & zeros, high & zeros
+
+
+_KEEP_LO, _KEEP_HI, _ZERO_LO, _ZERO_HI = _masks()
+
+
+def _point_tables() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """What turns a field's digits (the point read as a 0) into its value, by the exponent of
+    the point's flag bit as a double (``>> 52``), plus 2048 for a minus sign: the point at flag
+    bit p (8j + 4 for byte j of the second word, 8j for byte j of the first) leaves d decimals;
+    the digits above it are ``floor(whole / 10**(d+1))``, taken out 9 * 10**d times (the 0
+    was one place too many), and the integer is divided by +-10**d. No point: no flag bit
+    (exponent 0): nothing taken out, divided by +-1."""
+    scale, nine, power = np.full(4096, 1e17), np.zeros(4096), np.ones(4096)
+    for bit in range(0, 64, 4):
+        decimals = 7 - (bit - 4) // 8 if bit % 8 else 15 - bit // 8
+        at = 1023 + bit
+        scale[at], nine[at], power[at] = 10.0 ** (decimals + 1), 9 * 10.0 ** decimals, 10.0 ** decimals
+    scale[2048:], nine[2048:], power[2048:] = scale[:2048], nine[:2048], -power[:2048]
+    return scale, nine, power
+
+
+_SCALE, _NINE, _POWER = _point_tables()
+
+
 def _digits8(x: np.ndarray) -> np.ndarray:
-    """The value of eight ASCII digits in each uint64 (the first character in the lowest byte)."""
-    x = ((x & _U(0x0F0F0F0F0F0F0F0F)) * _U(2561)) >> _U(8)
+    """The value of eight digits 0..9 in the bytes of each uint64 (the first in the lowest byte)."""
+    x = (x * _U(2561)) >> _U(8)
     x = ((x & _U(0x00FF00FF00FF00FF)) * _U(6553601)) >> _U(16)
     return ((x & _U(0x0000FFFF0000FFFF)) * _U(42949672960001)) >> _U(32)
 
 
-def _zero_bytes(t: np.ndarray) -> np.ndarray:
-    """0x80 in each byte of ``t`` that is zero (exact for the lowest; the characters allowed
-    here never make a false one above it)."""
-    return (t - _ONES) & ~t & _HIGH
-
-
-def _decode(b: np.ndarray, words: np.ndarray, start: np.ndarray, end: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Values of the fields ``b[start:end]`` (each ending at byte 16 or later), and a mask of
-    those this cannot decode exactly (more than 15 characters after the sign, no digit, a
-    second point or sign, an exponent)."""
+def _decode(b: np.ndarray, windows: np.ndarray, start: np.ndarray, end: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Values of the fields ``b[start:end]`` (each ending at byte 16 or later, made of
+    :data:`_NUMBER_BYTES` only), and a mask of those this cannot decode exactly (more than 15
+    characters after the sign, no digit, a second point or sign, an exponent)."""
     neg = b[start] == 45
     length = end - start - neg
-    odd = (length - 1).astype(np.uint64) > 14
-    # The 16 bytes that end with the field, as two little-endian words.
-    lo, hi = words[end - 16], words[end - 8]
-    # Bytes before the field (16 - length of them) become '0'.
-    junk = ((16 - length) * 8).astype(np.uint64)
-    keep = _ALL << np.minimum(junk, _SIXTY_FOUR)       # numpy shifts by 64 or more give 0
-    lo &= keep
-    lo |= _ZEROS & ~keep
-    keep = _ALL << (np.maximum(junk, _SIXTY_FOUR) - _SIXTY_FOUR)
-    hi &= keep
-    hi |= _ZEROS & ~keep
-    dot_lo, dot_hi = _zero_bytes(lo ^ _DOTS), _zero_bytes(hi ^ _DOTS)
-    lo += dot_lo >> _SIX               # '.' + 2 is '0'
-    hi += dot_hi >> _SIX
-    # Bytes after the point: the bits above its 0x80 (and all of the second word's when the
-    # point is in the first).
-    first = dot_lo != 0
-    above = np.bitwise_count(~(dot_lo - _ONE)) + np.bitwise_count(~(dot_hi - _ONE))
-    decimals = ((above + first * 64) >> 3).astype(np.intp)
-    pointed = first | (dot_hi != 0)
-    # What is left must be digits: bytes below '0' ('-', '+') or above '9' (an exponent) are
-    # not (``float`` reads those fields), nor is a second point.
-    wrong = ((lo - _ZEROS) & ~lo) | ((hi - _ZEROS) & ~hi) | (lo + _ABOVE_NINE) | (hi + _ABOVE_NINE) | lo | hi
-    odd |= (wrong & _HIGH) != 0
-    odd |= (np.bitwise_count(dot_lo) + np.bitwise_count(dot_hi)) > 1
-    odd |= length <= pointed           # "." and "-" alone
-    whole = _digits8(lo).astype(float) * 1e8 + _digits8(hi).astype(float)
-    # ``whole`` read the point as a 0 digit: take it out (all exact: below 2**53).
-    power = _POW10.take(decimals)
-    scale = power * 10.0
-    left = np.floor(whole / scale)
-    value = np.where(pointed, (left * power + (whole - left * scale)) / power, whole)
-    return np.where(neg, -value, value), odd
+    size = np.minimum(length, 16)
+    # The 16 bytes that end with the field (one gather), as two little-endian words; the
+    # bytes before it 0.
+    both = windows[end - 16].view("<u8")
+    lo = both[0::2] & _KEEP_LO.take(size)
+    hi = both[1::2] & _KEEP_HI.take(size)
+    # Bit 4 set on each byte with bit 5 set and bit 4 clear: the point (and '-', '+', 'e',
+    # which are no digits below either way).
+    dot_lo = (lo >> _ONE) & ~lo & _BIT4
+    dot_hi = (hi >> _ONE) & ~hi & _BIT4
+    lo += dot_lo >> _THREE               # '.' + 2 is '0'
+    hi += dot_hi >> _THREE
+    lo ^= _ZERO_LO.take(size)            # digits become 0..9, the bytes before the field stay 0
+    hi ^= _ZERO_HI.take(size)
+    flag = dot_hi | (dot_lo >> _FOUR)    # the point as one bit (two for two points)
+    wrong = ((lo + _NINE_UP) | (hi + _NINE_UP)) & _HIGH | (flag & (flag - _ONE))
+    odd = (wrong != 0) | ((length - 1).view(np.uint64) > 14) | (length <= (flag != 0))   # "." and "-" alone
+    at = (flag.astype(np.float64).view(np.uint64) >> _FIFTY_TWO).astype(np.intp) + neg * 2048
+    # All exact below 2**53: the integer of up to 15 digits, then one correctly rounded division.
+    whole = (_digits8(lo) * _U(100_000_000) + _digits8(hi)).astype(np.float64)
+    left = np.floor(whole / _SCALE.take(at))
+    return (whole - left * _NINE.take(at)) / _POWER.take(at), odd
 
 
 def delimited_columns(data: bytes, sep: bytes, columns: list[int], width: int) -> np.ndarray | None:
@@ -105,36 +119,72 @@ def delimited_columns(data: bytes, sep: bytes, columns: list[int], width: int) -
         end -= 1
     if not end or len(sep) != 1 or not hasattr(np, "bitwise_count") or data[end:].strip(b"\n"):
         return None
+    if sep in _NUMBER_BYTES or data.translate(None, _NUMBER_BYTES + sep):   # one pass in C
+        return None
     text = data if end < len(data) else data + b"\n"   # every line ends with a newline
     b = np.frombuffer(text, np.uint8, count=end + 1)
     padded = text if len(text) >= 32 else text + bytes(32)   # room for a first field's window
-    # Every 8 bytes from every offset, as little-endian integers (a view, not a copy).
-    words = np.ndarray((len(padded) - 7,), dtype="<u8", buffer=padded, strides=(1,))
+    # The 16 bytes from every offset (a view, not a copy).
+    windows = np.ndarray((len(padded) - 15,), dtype="V16", buffer=padded, strides=(1,))
     cols = np.asarray(columns, dtype=np.intp)
-    parts = []
-    lo = 0
     # Blocks of whole lines: every array made here stays small (no fresh pages to fault in).
+    bounds = []
+    lo = 0
     while lo <= end:
         hi = text.find(b"\n", min(lo + _BLOCK_BYTES, end)) + 1
-        got = _block(b, words, text, lo, hi, sep[0], width, cols)
-        if got is None:
-            return None
-        parts.append(got)
+        bounds.append((lo, hi))
         lo = hi
+    parts = _each(bounds, lambda lo, hi: _block(b, windows, text, lo, hi, sep[0], width, cols))
+    if parts is None:
+        return None
     return np.concatenate(parts) if len(parts) > 1 else parts[0]
 
 
-def _block(b: np.ndarray, words: np.ndarray, text: bytes, lo: int, hi: int, sep: int, width: int,
+def _workers() -> int:
+    """Threads for the blocks: the processors this process may use, at most 4."""
+    try:
+        count = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):   # not on Linux
+        count = os.cpu_count() or 1
+    return max(1, min(count, 4))
+
+
+def _each(bounds: list[tuple[int, int]], work) -> list[np.ndarray] | None:
+    """``work(lo, hi)`` of every block, in order, on :func:`_workers` threads (numpy lets go of
+    the interpreter inside each operation, so the blocks decode in parallel); None as soon as
+    one block is None."""
+    out: list[np.ndarray | None] = [None] * len(bounds)
+    order = iter(range(len(bounds)))     # shared: each block is taken once (next() holds the GIL)
+    failed: list[BaseException | None] = []
+
+    def run() -> None:
+        try:
+            for i in order:
+                got = work(*bounds[i])
+                if got is None:
+                    failed.append(None)
+                if failed:
+                    return
+                out[i] = got
+        except BaseException as exc:  # noqa: BLE001  (raised again in the caller's thread)
+            failed.append(exc)
+
+    helpers = [threading.Thread(target=run, daemon=True) for _ in range(min(_workers(), len(bounds)) - 1)]
+    for thread in helpers:
+        thread.start()
+    run()
+    for thread in helpers:
+        thread.join()
+    for exc in failed:
+        if exc is not None:
+            raise exc
+    return None if failed else [got for got in out if got is not None]
+
+
+def _block(b: np.ndarray, windows: np.ndarray, text: bytes, lo: int, hi: int, sep: int, width: int,
            cols: np.ndarray) -> np.ndarray | None:
     """:func:`delimited_columns` for the whole lines in ``b[lo:hi]``."""
     part = b[lo:hi]
-    # Only the bytes of numbers: '+' to '9' but '/', newlines, the separator, 'e' and 'E'.
-    allowed = ((part - np.uint8(43)) <= 14) & (part != 47)
-    if sep != 44:
-        allowed &= part != 44
-    allowed |= (part == 10) | (part == sep) | ((part | np.uint8(32)) == 101)
-    if not allowed.all():
-        return None
     cuts = np.flatnonzero(part == sep) + lo
     n = int(np.count_nonzero(part == 10))
     per = len(cuts) // n if n else 0
@@ -184,7 +234,7 @@ def _block(b: np.ndarray, words: np.ndarray, text: bytes, lo: int, hi: int, sep:
         value, bad = np.empty(len(start)), np.empty(len(start), bool)
         for at in range(0, len(start), _CHUNK):
             cut = slice(at, at + _CHUNK)
-            value[cut], bad[cut] = _decode(b, words, start[cut], stop[cut])
+            value[cut], bad[cut] = _decode(b, windows, start[cut], stop[cut])
         values[:, general] = value.reshape(n, -1)
         odd[:, general] = bad.reshape(n, -1)
     if first is not None:

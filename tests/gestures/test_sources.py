@@ -14,7 +14,7 @@ import pytest
 from narrob_agent.errors import NarrobError
 from narrob_agent.gestures import open_source
 from narrob_agent.gestures.demo import PERFORMERS, performer_frames
-from narrob_agent.gestures.skeleton import J, SkeletonFrame
+from narrob_agent.gestures.skeleton import PART_JOINTS, J, SkeletonFrame
 from narrob_agent.gestures.sources import (
     KINECT1_JOINTS, KINECT2_JOINTS, NITE_FRAME_BYTES, frame_to_json, nite_frame_to_bytes,
 )
@@ -268,6 +268,14 @@ def test_whole_file_reading_equals_line_by_line(tmp_path):
     skipping = open_source(f"kinect2:{path}")
     t, *_ = skipping.arrays()
     assert len(t) == 5 and skipping.frames_read == 6 and skipping.skipped == 1
+    # A caller that uses some joints gets those (and the ones deciding tracking) read, the rest NaN.
+    full = open_source(f"kinect2:{path}", keep_untracked=True).arrays()
+    part = open_source(f"kinect2:{path}", keep_untracked=True).arrays(joints=[J.HEAD])
+    used = sorted({int(j) for js in PART_JOINTS.values() for j in js})
+    assert np.array_equal(part[0], full[0]) and np.array_equal(part[1][:, used], full[1][:, used])
+    assert np.array_equal(part[3][:, used], full[3][:, used])
+    rest = [j for j in range(15) if j not in used]
+    assert rest and np.isnan(part[1][:, rest]).all() and (part[3][:, rest] == 0).all()
 
 
 def test_fourth_values_are_tracking_states_or_confidences():

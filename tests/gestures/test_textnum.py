@@ -58,3 +58,17 @@ def test_real_kinect_v2_recordings_read_as_the_line_by_line_reader_reads_them(sh
         fast = open_source(f"kinect2:{path}", keep_untracked=True).arrays()
         slow = stack_frames(open_source(f"kinect2:{path}", keep_untracked=True))
         assert len(fast[0]) > 100 and all(np.array_equal(a, b) for a, b in zip(fast, slow)), path.name
+
+
+def test_many_blocks_read_on_threads_give_the_same_values(monkeypatch):
+    from narrob_agent.gestures import textnum
+
+    monkeypatch.setattr(textnum, "_BLOCK_BYTES", 256)   # some hundred blocks, shared by the threads
+    rng = np.random.default_rng(5)
+    rows = [_numbers(rng, 5) for _ in range(4000)]
+    text = "".join(",".join(r) + ",\n" for r in rows).encode()
+    got = delimited_columns(text, b",", [4, 0, 2], 5)
+    assert got is not None and np.array_equal(got, np.array([[float(r[c]) for c in (4, 0, 2)] for r in rows]))
+    lines = text.splitlines(keepends=True)
+    for at in (1, len(lines) // 2, len(lines) - 1):   # one bad line anywhere: the whole text is declined
+        assert delimited_columns(b"".join(lines[:at] + [b"1,2,3-,4,5,\n"] + lines[at + 1:]), b",", [2], 5) is None
