@@ -225,19 +225,25 @@ class GesturePipeline:
         return self.limiter.step(frame.t_s, smooth), bool(mapped.tracked[0])
 
     def run(self, frames=None, *, times_s=None, positions_m=None, quaternions=None, position_confidence=None,
-            orientation_confidence=None) -> Commands:
-        """Batch path over frames (or arrays of them); the pipeline is reset first."""
+            orientation_confidence=None, part_validity=None) -> Commands:
+        """Batch path over frames (or arrays of them); the pipeline is reset first.
+
+        ``part_validity`` (n, 3) is :func:`~narrob_agent.gestures.skeleton.part_valid` of the
+        same positions and confidences, when the caller has it already (a source's arrays)."""
         if frames is not None:
             times_s, positions_m, quaternions, position_confidence, orientation_confidence = stack_frames(frames)
         self.reset()
         positions_m = np.asarray(positions_m, dtype=float)
         times_s = np.asarray(times_s, dtype=float)
-        validity = part_valid(positions_m, position_confidence)
+        validity = part_valid(positions_m, position_confidence) if part_validity is None \
+            else np.asarray(part_validity, dtype=bool)
         usable = validity.all(-1) if self.despiker.spike_threshold is not None else np.zeros(len(positions_m), bool)
         if usable.any():  # only frames with every joint usable are despiked, as in streaming
             rows = np.flatnonzero(usable)
-            raw = positions_m[rows[:, None], _MAPPED[None, :]].reshape(len(rows), -1)
-            cleaned = self.despiker.clean_batch(times_s[rows], raw)
+            every = len(rows) == len(positions_m)   # the usual file: no gathers of rows
+            raw = (positions_m.take(_MAPPED, axis=1) if every else positions_m[rows[:, None], _MAPPED[None, :]]
+                   ).reshape(len(rows), -1)
+            cleaned = self.despiker.clean_batch(times_s if every else times_s[rows], raw)
             changed = np.flatnonzero((cleaned != raw).any(1))
             if len(changed):  # a few frames: the caller's array is left as it was
                 positions_m = positions_m.copy()
@@ -286,7 +292,7 @@ def map_to_jsonl(source, pipeline: GesturePipeline, write) -> int:
     # Only the joints the pipeline reads: a text file's other columns are not converted.
     t, pos, quat, conf, oconf = source.arrays(joints=MAPPED_JOINTS)
     commands = pipeline.run(times_s=t, positions_m=pos, quaternions=quat, position_confidence=conf,
-                            orientation_confidence=oconf)
+                            orientation_confidence=oconf, part_validity=getattr(source, "part_validity", None))
     for lo in range(0, len(t), MAP_BLOCK):
         write(commands.to_jsonl(lo, lo + MAP_BLOCK))
     return len(t)

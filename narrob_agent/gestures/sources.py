@@ -75,7 +75,9 @@ class SkeletonSource:
 
     Attributes (updated while iterating): ``frames_read`` (all frames, tracked or not),
     ``skipped`` (frames without a usable user), ``truncated_bytes`` (a partial binary frame
-    at the end of a NiTE stream), ``timeline`` (the timestamp checks: the unit taken and what
+    at the end of a NiTE stream), ``part_validity`` (the (n, 3)
+    :func:`~narrob_agent.gestures.skeleton.part_valid` of the frames :meth:`arrays` last gave
+    from a file read whole, else None), ``timeline`` (the timestamp checks: the unit taken and what
     was repaired), ``live`` (a pipe or device: frames arrive while the source is read).
     Notes (the time unit taken, timestamps repaired) go to ``report`` (default: standard error).
     """
@@ -91,6 +93,7 @@ class SkeletonSource:
         self.frames_read = 0
         self.skipped = 0
         self.truncated_bytes = 0
+        self.part_validity: np.ndarray | None = None
         self.report = _note
 
     def arrays(self, joints: Sequence[int] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
@@ -106,6 +109,7 @@ class SkeletonSource:
         columns checked only to hold the bytes of numbers.
         """
         got = None
+        self.part_validity = None
         if self._read_arrays is not None and self.frames_read == 0:
             try:
                 got = self._read_arrays(None if joints is None else sorted(set(joints) | _PART_JOINTS))
@@ -118,10 +122,15 @@ class SkeletonSource:
             times, keep = self.timeline.run(got[0])
             got = (times,) + tuple(a[keep] for a in got[1:]) if not keep.all() else (times,) + tuple(got[1:])
             self._say_repairs()
-        tracked: np.ndarray = np.asarray(part_valid(got[1], got[3]).all(-1))
+        validity = part_valid(got[1], got[3])
+        tracked: np.ndarray = np.asarray(validity.all(-1))
         self.frames_read += len(tracked) + (self.timeline.dropped if self.timeline is not None else 0)
         self.skipped += int((~tracked).sum())
-        return got if self.keep_untracked else tuple(a[tracked] for a in got)
+        if self.keep_untracked:
+            self.part_validity = validity
+            return got
+        self.part_validity = validity[tracked]
+        return tuple(a[tracked] for a in got)
 
     def __iter__(self) -> Iterator[SkeletonFrame]:
         try:
