@@ -34,6 +34,8 @@ log = logging.getLogger(__name__)
 MAX_ROUNDS = 12
 #: "slower" and "faster" change the story's speed by these factors.
 SPEED_STEPS = {"slower": 0.8, "faster": 1.25}
+#: Seconds of motion the head and lights get to settle on a new mood.
+MOOD_SETTLE_S = 0.3
 
 
 @dataclass(frozen=True)
@@ -76,12 +78,75 @@ class _Stopped(NarrobError):
     """The user stopped what the robot was doing (Esc, the stop button)."""
 
 
+class _Settler:
+    """Lets the head and the lights settle on a new mood in the background, on the wall clock.
+
+    A turn that changes the mood is answered at once (a robot speaks while it turns its head),
+    and many sessions greeting at once do not each hold a turn thread while one robot moves
+    for 0.3 s after the other. Any other motion (a gesture, a playback, a story) takes over:
+    the settling stops first, so the robot's clock is never stepped by two movers at once.
+    """
+
+    CHUNK_S = 0.02
+
+    def __init__(self, robot):
+        self._robot = robot
+        self._cond = threading.Condition()
+        self._left = 0.0          # seconds of settling still asked for
+        self._stepping = False    # a chunk is being stepped now
+        self._thread: threading.Thread | None = None
+
+    def settle(self, seconds: float) -> None:
+        with self._cond:
+            self._left = max(self._left, seconds)
+            if self._thread is None or not self._thread.is_alive():
+                self._thread = threading.Thread(target=self._run, daemon=True, name="narrob-settle")
+                self._thread.start()
+            self._cond.notify_all()
+
+    def yield_to_motion(self) -> None:
+        """Stop settling and wait for the chunk being stepped (called by any other mover)."""
+        if threading.current_thread() is self._thread:
+            return
+        with self._cond:
+            self._left = 0.0
+            while self._stepping:
+                self._cond.wait()
+
+    def wait(self, timeout: float | None = None) -> bool:
+        """Wait until the robot has settled; False on timeout."""
+        with self._cond:
+            return self._cond.wait_for(lambda: self._left <= 0 and not self._stepping, timeout)
+
+    def _run(self) -> None:
+        while True:
+            with self._cond:
+                if self._left <= 0:
+                    self._thread = None
+                    self._cond.notify_all()
+                    return
+                chunk = min(self.CHUNK_S, self._left)
+                self._left -= chunk
+                self._stepping = True
+            try:
+                self._robot.step(chunk, realtime=True)
+            except Exception:  # noqa: BLE001 - a robot that failed: stop settling, say why
+                log.warning("the robot did not settle on its mood", exc_info=True)
+                with self._cond:
+                    self._left = 0.0
+            finally:
+                with self._cond:
+                    self._stepping = False
+                    self._cond.notify_all()
+
+
 class _Interruptible:
     """The agent's view of the robot: a step raises :class:`_Stopped` once ``flag`` is set,
-    so a gesture or a playback in progress ends at its next frame."""
+    so a gesture or a playback in progress ends at its next frame; it takes the robot over
+    from a mood still settling."""
 
-    def __init__(self, robot, flag: threading.Event):
-        self._robot, self._flag = robot, flag
+    def __init__(self, robot, flag: threading.Event, settler: _Settler | None = None):
+        self._robot, self._flag, self._settler = robot, flag, settler
 
     def __getattr__(self, name):
         return getattr(self._robot, name)
@@ -89,6 +154,8 @@ class _Interruptible:
     def step(self, seconds: float, realtime: bool = False) -> None:
         if self._flag.is_set():
             raise _Stopped("stopped")
+        if self._settler is not None:
+            self._settler.yield_to_motion()
         self._robot.step(seconds, realtime=realtime)
 
 
@@ -202,7 +269,10 @@ class Agent:
         self._captures: dict[str, _Capture] = {}
         self._last: dict[str, object] = {}   # session -> its last Recording
         self._abort = threading.Event()
-        self._motion = _Interruptible(self.robot, self._abort) if self.robot is not None else None
+        # On the wall clock a new mood settles in the background (see _Settler); as fast as
+        # the machine can, it is stepped in the turn (deterministic for scripts and tests).
+        self._settler = _Settler(self.robot) if self.robot is not None and realtime else None
+        self._motion = _Interruptible(self.robot, self._abort, self._settler) if self.robot is not None else None
         self._subscribers: Subscribers[AgentEvent] = Subscribers("an agent subscriber")
         self._story_session: str | None = None
         self.teller = Storyteller(self.robot, annotator, voice=voice, recordings=kb, realtime=realtime)
@@ -278,6 +348,8 @@ class Agent:
         """Stop whatever the robot is doing (the Esc key): the story being told (the dialogue
         hears "narration stopped") and a gesture or playback in progress."""
         self._abort.set()
+        if self._settler is not None:
+            self._settler.yield_to_motion()
         session = self._story_session
         if self.teller.state in ("telling", "paused") and (session_id is None or session == session_id):
             self.teller.stop()
@@ -286,6 +358,8 @@ class Agent:
 
     def wait_idle(self, session_id: str, timeout: float | None = None) -> bool:
         """Wait until no story is being told for ``session_id``; True when none is."""
+        if self._settler is not None:
+            self._settler.wait(timeout)
         if self._story_session != session_id:
             return True
         return self.teller.wait(timeout)
@@ -300,6 +374,8 @@ class Agent:
 
     def close(self) -> None:
         """Stop the story and any live capture; close the robot when the agent opened it."""
+        if self._settler is not None:
+            self._settler.yield_to_motion()
         self.teller.close()
         for capture in list(self._captures.values()):
             if capture.live:
@@ -557,6 +633,8 @@ class Agent:
             # The title line has no full stop; give it one so it is told as a sentence of its own.
             text = _as_sentence(title) + "\n\n" + body
         self._story_session = session
+        if self._settler is not None:
+            self._settler.yield_to_motion()  # the storyteller moves the robot from here on
         self.teller.tell((title, text))
         return {"story_title": title}
 
@@ -599,8 +677,13 @@ class Agent:
         if self._motion is None:
             return
         express(self.robot, emotion)
+        if self.teller.state in ("telling", "paused"):
+            return  # the storyteller moves the robot: the head follows the new target with it
+        if self._settler is not None:
+            self._settler.settle(MOOD_SETTLE_S)
+            return
         try:
-            self._motion.step(0.3, realtime=self.realtime)
+            self._motion.step(MOOD_SETTLE_S, realtime=self.realtime)
         except _Stopped:
             pass
 

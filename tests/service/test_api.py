@@ -157,3 +157,43 @@ def test_the_websocket_carries_turns_in_order_and_the_robots_picture(server):
     image = Image.open(io.BytesIO(frames[-1]))
     assert image.format == "JPEG" and image.size == (320, 240)
     assert len(set(image.convert("L").getdata())) > 20  # a picture, not a blank frame
+
+
+def test_many_sessions_greeting_at_once_are_answered_while_the_head_settles(tmp_path):
+    """On the wall clock a greeting turns the robot's head for 0.3 s. Twenty sessions greeting
+    at once (6 s of motion, one after the other, on the one robot) are each answered at once,
+    and so is another session's question; the head settles on the mood in the background."""
+    import httpx
+
+    from narrob_agent.agent import build_agent
+    from narrob_agent.narrate.expression import look
+    from narrob_agent.service import ServiceConfig, running
+
+    agent = build_agent(tmp_path / "kb", sessions_dir=tmp_path / "sessions", realtime=True)
+    try:
+        with running(agent, ServiceConfig(port=0, workers=4), timeout=20) as url:
+            took: dict[str, float] = {}
+
+            def post(session, text):
+                t0 = time.monotonic()
+                with httpx.Client(base_url=url, timeout=30) as client:
+                    got = client.post(f"/api/sessions/{session}/turns", json={"text": text})
+                assert got.status_code == 200, got.text
+                took[session] = time.monotonic() - t0
+                return got.json()
+
+            first = post("warm", "hello")
+            assert [a["action"] for a in first["actions"]] == ["ExpressEmotion"]
+            greeters = [threading.Thread(target=post, args=(f"g{k}", "hello")) for k in range(20)]
+            for t in greeters:
+                t.start()
+            post("asker", "what stories do you know?")
+            for t in greeters:
+                t.join(30)
+        assert len(took) == 22
+        assert max(took.values()) < 2.0, took  # not 6 s of motion queued on the one robot
+        assert agent.wait_idle("warm", timeout=5)
+        _eyes, _shoulders, pitch = look("joy")
+        assert abs(agent.robot.angles()["HeadPitch"] - pitch) < 0.05
+    finally:
+        agent.close()
