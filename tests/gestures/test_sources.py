@@ -276,6 +276,9 @@ def test_whole_file_reading_equals_line_by_line(tmp_path):
     assert np.array_equal(part[3][:, used], full[3][:, used])
     rest = [j for j in range(15) if j not in used]
     assert rest and np.isnan(part[1][:, rest]).all() and (part[3][:, rest] == 0).all()
+    knee = open_source(f"kinect2:{path}", keep_untracked=True).arrays(joints=[J.LEFT_KNEE])
+    assert np.array_equal(knee[1][:, used + [J.LEFT_KNEE]], full[1][:, used + [J.LEFT_KNEE]])
+    assert np.isnan(knee[1][:, J.RIGHT_KNEE]).all()
 
 
 def test_fourth_values_are_tracking_states_or_confidences():
