@@ -668,9 +668,9 @@ def _kinect_arrays(path: Path, sep: str | None, joints: int, index: np.ndarray, 
         pos, conf = read, states
     else:
         pos, conf = np.full((n, 15, 3), np.nan), np.zeros((n, 15))
-        first = int(picked[0])
+        lead = int(picked[0])
         # A run of joints (the pipeline's are 0..8) is one slice: many times quicker than a gather.
-        at = slice(first, first + k) if np.array_equal(picked, np.arange(first, first + k)) else picked
+        at = slice(lead, lead + k) if np.array_equal(picked, np.arange(lead, lead + k)) else picked
         pos[:, at], conf[:, at] = read, states
     # No orientations in these files: identity, confidence 0 (read-only views, not 100 MB of copies).
     quat = np.broadcast_to(np.array([1.0, 0.0, 0.0, 0.0]), (n, 15, 4))
