@@ -70,40 +70,105 @@ def bench_batch(total: int = 240_000) -> list[list]:
         rows.append(["whole pipeline, batch, the same", f"{len(p):,}", f"{best * 1000:.0f} ms",
                      f"{len(p) / best:,.0f}"])
         rows.append(_map_command(shared, reps))
+        rows.append(_map_one(shared))
     return rows
 
 
 def _map_command(shared: Path, reps: int) -> list:
     """``narrob map --source kinect2:FILE -o OUT`` end to end (Python start, parsing, pipeline,
-    writing) on the six real recordings ``reps`` times over, in a temporary folder.
+    writing) on the six real recordings ``reps`` times over, in a temporary folder."""
+    parts = [f.read_text().strip() for f in sorted((shared / "data" / "kinect2-labanotation").glob("*.csv"))]
+    with tempfile.TemporaryDirectory() as tmp:
+        csv = Path(tmp) / f"six-x{reps}.csv"
+        csv.write_text("\n".join(parts * reps) + "\n")
+        frames = sum(part.count("\n") + 1 for part in parts) * reps
+        return _map_row("`narrob map` command end to end (start, parse CSV, pipeline, write JSON lines), the same",
+                        csv, frames, Path(tmp))
 
-    The best of three runs, by wall time and by CPU time (user + system of the child): on a
-    shared machine the CPU time is the steadier figure; the load average is reported too.
+
+def _map_row(what: str, csv: Path, frames: int, tmp: Path) -> list:
+    """The best of three runs of ``narrob map`` on ``csv``, by wall time and by CPU time (user +
+    system of the child): on a shared machine the CPU time is the steadier figure; the load
+    average (1 minute) before and after is reported too.
     The child keeps its bytecode in the temporary folder (an untimed first run writes it), as
     an installed package has it: with PYTHONDONTWRITEBYTECODE set, as on the development
     machines, every start would compile the whole package from source."""
     import resource
 
+    out = tmp / "angles.jsonl"
+    cmd = [sys.executable, "-c", "from narrob_agent.cli import main; main()",
+           "map", "--source", f"kinect2:{csv}", "-o", str(out)]
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env["PYTHONPYCACHEPREFIX"] = str(tmp / "bytecode")
+    subprocess.run(cmd, check=True, capture_output=True, env=env)
+    walls, cpus = [], []
+    load = os.getloadavg()[0]
+    for _ in range(3):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        walls.append(_timed(lambda: subprocess.run(cmd, check=True, capture_output=True, env=env)))
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpus.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
+    return [what, f"{frames:,}",
+            f"{min(walls) * 1000:.0f} ms wall, {min(cpus) * 1000:.0f} ms CPU (load {load:.1f}-{os.getloadavg()[0]:.1f})",
+            f"{frames / min(walls):,.0f} wall, {frames / min(cpus):,.0f} CPU"]
+
+
+_PHASES = """
+import ctypes, os, sys, time
+t0, c0 = time.perf_counter(), time.process_time()
+os.environ["OPENBLAS_NUM_THREADS"] = "1"                  # as narrob map has it
+ctypes.CDLL(None).mallopt(-3, 1 << 30), ctypes.CDLL(None).mallopt(-1, 1 << 31)
+from narrob_agent.gestures import GesturePipeline, open_source
+from narrob_agent.gestures.pipeline import MAPPED_JOINTS, MAP_BLOCK
+marks = [("imports", time.perf_counter(), time.process_time())]
+source = open_source("kinect2:" + sys.argv[1], keep_untracked=True)
+source.report = lambda text: None
+t, pos, quat, conf, oconf = source.arrays(joints=MAPPED_JOINTS)
+marks.append(("read and parse", time.perf_counter(), time.process_time()))
+commands = GesturePipeline().run(times_s=t, positions_m=pos, quaternions=quat, position_confidence=conf,
+                                 orientation_confidence=oconf, part_validity=source.part_validity)
+marks.append(("pipeline", time.perf_counter(), time.process_time()))
+with open(sys.argv[2], "wb") as out:
+    for lo in range(0, len(t), MAP_BLOCK):
+        out.write(commands.to_jsonl(lo, lo + MAP_BLOCK))
+marks.append(("JSON lines written", time.perf_counter(), time.process_time()))
+last = (t0, c0)
+for name, wall, cpu in marks:
+    print(name, wall - last[0], cpu - last[1])
+    last = (wall, cpu)
+"""
+
+
+def _map_phases(shared: Path, reps: int) -> list[list]:
+    """Where the time of the map goes: the library calls ``narrob map`` makes, timed in one
+    process (the median of three runs by CPU time; imports with numpy, not Python's start)."""
+    parts = [f.read_text().strip() for f in sorted((shared / "data" / "kinect2-labanotation").glob("*.csv"))]
+    runs = []
     with tempfile.TemporaryDirectory() as tmp:
-        csv, out = Path(tmp) / "six-x100.csv", Path(tmp) / "angles.jsonl"
-        parts = [f.read_text().strip() for f in sorted((shared / "data" / "kinect2-labanotation").glob("*.csv"))]
+        csv = Path(tmp) / "six.csv"
         csv.write_text("\n".join(parts * reps) + "\n")
-        frames = sum(part.count("\n") + 1 for part in parts) * reps
-        cmd = [sys.executable, "-c", "from narrob_agent.cli import main; main()",
-               "map", "--source", f"kinect2:{csv}", "-o", str(out)]
         env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
         env["PYTHONPYCACHEPREFIX"] = str(Path(tmp) / "bytecode")
-        subprocess.run(cmd, check=True, capture_output=True, env=env)
-        walls, cpus = [], []
-        for _ in range(3):
-            before = resource.getrusage(resource.RUSAGE_CHILDREN)
-            walls.append(_timed(lambda: subprocess.run(cmd, check=True, capture_output=True, env=env)))
-            after = resource.getrusage(resource.RUSAGE_CHILDREN)
-            cpus.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
-    load = os.getloadavg()[0]
-    return ["`narrob map` command end to end (start, parse CSV, pipeline, write JSON lines), the same",
-            f"{frames:,}", f"{min(walls) * 1000:.0f} ms wall, {min(cpus) * 1000:.0f} ms CPU (load {load:.1f})",
-            f"{frames / min(walls):,.0f} wall, {frames / min(cpus):,.0f} CPU"]
+        for _ in range(4):
+            got = subprocess.run([sys.executable, "-c", _PHASES, str(csv), str(Path(tmp) / "out.jsonl")],
+                                 check=True, capture_output=True, text=True, env=env).stdout.splitlines()
+            runs.append([line.rsplit(" ", 2) for line in got])
+    runs = runs[1:]   # the first wrote the bytecode
+    rows = []
+    for i, (name, _, _) in enumerate(runs[0]):
+        walls = sorted(float(r[i][1]) for r in runs)
+        cpus = sorted(float(r[i][2]) for r in runs)
+        rows.append([name, f"{walls[1] * 1000:.0f} ms", f"{cpus[1] * 1000:.0f} ms"])
+    return rows
+
+
+def _map_one(shared: Path) -> list:
+    """The same command on one real recording as it is (a few seconds of gesture): what a user
+    waits for a usual take, mostly Python's and narrob's start."""
+    csv = sorted((shared / "data" / "kinect2-labanotation").glob("*.csv"))[0]
+    frames = csv.read_text().strip().count("\n") + 1
+    with tempfile.TemporaryDirectory() as tmp:
+        return _map_row(f"`narrob map` end to end on one real recording ({csv.name})", csv, frames, Path(tmp))
 
 
 def _timed(fn) -> float:

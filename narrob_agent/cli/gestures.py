@@ -31,6 +31,10 @@ from narrob_agent.errors import NarrobError
 def map_cmd(source_spec: str, output: str | None, mirror: bool, variant: str, filter_k: int, raw: bool,
             pepper_offsets: bool) -> None:
     """Map a skeleton source to Pepper joint angles: one JSON line per input frame (radians)."""
+    if "numpy" not in sys.modules:
+        # The map uses no threaded linear algebra, and OpenBLAS's idle threads spin for a
+        # while after numpy loads: a tenth of a second of processor time at every start.
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from narrob_agent.fileio import atomic_open, is_stdout, output_target
     from narrob_agent.gestures import GesturePipeline, SkeletonMapper, open_source
     from narrob_agent.gestures.pipeline import map_to_jsonl
