@@ -45,11 +45,25 @@ def start_server(folder: Path, turn_rate: float) -> tuple[subprocess.Popen, str]
     while time.monotonic() < deadline:
         line = proc.stderr.readline()
         if "serving on " in line:
-            return proc, line.split("serving on ", 1)[1].split()[0]
+            url = line.split("serving on ", 1)[1].split()[0]
+            wait_prepared(url, deadline)
+            return proc, url
         if not line and proc.poll() is not None:
             break
     proc.kill()
     raise SystemExit(f"the service did not start: {proc.stderr.read()}")
+
+
+def wait_prepared(url: str, deadline: float) -> None:
+    """Wait until the service has loaded what answering loads on first use (WordNet: seconds),
+    as a user does who starts it and then talks to it."""
+    import httpx
+
+    while time.monotonic() < deadline:
+        if httpx.get(url + "/api/health", timeout=10).json().get("prepared"):
+            return
+        time.sleep(0.2)
+    raise SystemExit("the service was not prepared within its start-up time")
 
 
 def cpu_seconds(pid: int) -> float:

@@ -291,9 +291,27 @@ class Agent:
     def handle(self, session_id: str, text: str) -> AgentTurn:
         """One user turn, with every action carried out and every outcome answered. Returns
         promptly: a story it starts goes on in the background."""
-        self._abort.clear()
-        replies, done, state = self._answer(session_id, [self.engine.turn(session_id, text)])
+        return self.finish(session_id, self.begin(session_id, text))
+
+    def begin(self, session_id: str, text: str, wait: bool = True) -> TurnResult:
+        """The first half of :meth:`handle`: the dialogue's answer, its actions not yet
+        carried out. ``wait=False`` raises :class:`~narrob_agent.dialogue.Busy` instead of
+        waiting for another thread (see :meth:`DialogueEngine.turn`)."""
+        return self.engine.turn(session_id, text, wait=wait)
+
+    def finish(self, session_id: str, result: TurnResult) -> AgentTurn:
+        """The second half of :meth:`handle`: ``result``'s actions carried out (the robot
+        moves: this may take seconds) and their outcomes answered; at once when it asks for
+        none."""
+        if result.actions:
+            self._abort.clear()
+        replies, done, state = self._answer(session_id, [result])
         return AgentTurn(tuple(replies), tuple(done), state)
+
+    def prepare(self) -> None:
+        """Load what answering loads on first use (WordNet, the stories' profiles): seconds,
+        once, so that no user's turn waits for it."""
+        self.engine.prepare()
 
     def _answer(self, session_id: str, pending: list[TurnResult]) -> tuple[list[str], list[A.Action], str]:
         """Answer ``pending`` and the outcomes of the actions they ask for: the replies, the

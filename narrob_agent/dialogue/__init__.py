@@ -17,7 +17,7 @@ from narrob_agent.dialogue.actions import (
                                            StopRecording,
 )
 from narrob_agent.dialogue.engine import DialogueEngine, TurnResult, default_aiml_dir
-from narrob_agent.dialogue.events import SessionStore
+from narrob_agent.dialogue.events import Busy, SessionStore
 from narrob_agent.dialogue.queries import QUERIES, KBQueries
 from narrob_agent.dialogue.saiml import CompiledKB, compile_dir, compile_text
 from narrob_agent.dialogue.understanding import Understanding
@@ -26,6 +26,7 @@ __all__ = [
                                            "ACTIONS",
                                            "QUERIES",
                                            "Action",
+                                           "Busy",
                                            "CompiledKB",
                                            "DialogueEngine",
                                            "DiscardRecording",

@@ -14,8 +14,10 @@ updated, and the turn's events (what was said, rules matched, predicates set, ac
 for, the reply) are appended to the session's log and saved.
 
 The kernel's lock is held only while sentences are answered; reading and writing a
-session's log happens under that session's own lock, so 50 sessions do not wait for each
-other's disk writes. The caller carries actions out and reports outcomes back with
+session's log happens under that session's own lock (and its log's, against other
+processes), so 50 sessions do not wait for each other's disk writes. ``turn(...,
+wait=False)`` never waits for any of these locks: it raises ``Busy`` before anything
+changes, so an event loop can answer a turn itself while nobody else is in the dialogue. The caller carries actions out and reports outcomes back with
 :meth:`DialogueEngine.report`, which runs the matching ``<event>`` category.
 
 A failure inside a tag handler (a query that raises, a bug) never escapes a turn: it is
@@ -27,7 +29,8 @@ from __future__ import annotations
 import logging
 import re
 import threading
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -35,6 +38,7 @@ from narrob_agent.dialogue.actions import Action
 from narrob_agent.dialogue.events import (
     MAX_EVENTS,
     BotSaid,
+    Busy,
     Event,
     Failure,
     OutcomeReported,
@@ -102,6 +106,17 @@ class _Answer:
     reading: str
 
 
+@contextmanager
+def _holding(lock, wait: bool, what: str) -> Iterator[None]:
+    """Hold ``lock``; with ``wait=False`` raise :class:`Busy` instead of waiting for it."""
+    if not lock.acquire(blocking=wait):
+        raise Busy(f"{what} is in use")
+    try:
+        yield
+    finally:
+        lock.release()
+
+
 class DialogueEngine:
     """Answers turns for any number of sessions.
 
@@ -151,14 +166,14 @@ class DialogueEngine:
                 lock = self._locks[session_id] = threading.Lock()
             return lock
 
-    def _session(self, session_id: str) -> list[Event]:
+    def _session(self, session_id: str, wait: bool = True) -> list[Event]:
         """The session's log, read from the store the first time (call with its lock held)."""
         check_session_id(session_id)
         events = self._logs.get(session_id)
         if events is None:
             events = self.store.load(session_id)  # disk I/O: not under the kernel lock
             state = replay(events)
-            with self.kernel.lock:
+            with _holding(self.kernel.lock, wait, "the dialogue"):
                 self.kernel.install_session(session_id, state.predicates, state.inputs, state.replies)
             self._logs[session_id] = events
         return events
@@ -196,11 +211,24 @@ class DialogueEngine:
             self.store.save(session_id, events)
 
     # -- turns ----------------------------------------------------------------------------
-    def turn(self, session_id: str, text: str) -> TurnResult:
-        """Answer one user turn."""
+    def turn(self, session_id: str, text: str, wait: bool = True) -> TurnResult:
+        """Answer one user turn.
+
+        ``wait=False``: raise :class:`Busy` at once, before anything changes, when another
+        thread is in this session or in the dialogue (or another process in its log),
+        instead of waiting; an event loop answers turns this way.
+        """
         text = clean_text(text)
         return self._run(session_id, "input", text, UserSaid(text),
-                         split_sentences(text, self.kernel.bot_name))
+                         split_sentences(text, self.kernel.bot_name), wait)
+
+    def prepare(self) -> None:
+        """Load what answering may load on first use (WordNet, the stories' profiles), so no
+        later turn waits for it; the query runner's ``prepare``, when it has one."""
+        prepare = getattr(self.query, "prepare", None)
+        if prepare is not None:
+            prepare()
+        self.understanding.readings("helo, what is a castle?", {})  # its caches and dictionaries
 
     def report(self, session_id: str, outcome: str, predicates: Mapping[str, object] | None = None
                ) -> TurnResult:
@@ -214,15 +242,19 @@ class DialogueEngine:
         name = " ".join(outcome.split()).lower()
         return self._run(session_id, "event", name, OutcomeReported(name), [name])
 
-    def _run(self, session_id: str, kind: str, text: str, first: Event, parts: list[str]) -> TurnResult:
-        with self._lock(session_id):
-            events = self._session(session_id)
+    def _run(self, session_id: str, kind: str, text: str, first: Event, parts: list[str],
+             wait: bool = True) -> TurnResult:
+        # The locks in one order: the session's, its log's (against other processes, so two
+        # processes' turns never interleave), the dialogue's.
+        with _holding(self._lock(session_id), wait, f"session {session_id}"), \
+                self.store.hold(session_id, wait):
+            events = self._session(session_id, wait)
             new: list[Event] = [first]
             replies: list[str] = []
             actions: list[Action] = []
             understood = True
             k = self.kernel
-            with k.lock:
+            with _holding(k.lock, wait, "the dialogue"):
                 try:
                     said: list[tuple[str, bool]] = []
                     for part in parts:

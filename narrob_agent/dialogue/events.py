@@ -202,7 +202,7 @@ class SessionStore:
         self._check_link(path)
         if not path.exists():
             return []
-        with self._lock(session_id) as handle:
+        with self.hold(session_id) as handle:
             data = self._read(path)
             writes, rewrites = _counters(handle.lock_fd)
         events, complete = self._parse(path, data)
@@ -253,22 +253,28 @@ class SessionStore:
         return events, not lines[-1]
 
     @contextlib.contextmanager
-    def _lock(self, session_id: str):
+    def hold(self, session_id: str, wait: bool = True):
         """Hold the session's log against other processes (``flock`` on ``.<id>.lock``) and
-        other threads; yields its :class:`_Open` handle.
+        other threads, for a while (a whole turn: its load, its answer and its save); yields
+        its open handle (None without a folder). Reentrant in one thread.
 
-        Another process's hold is waited for up to :data:`LOCK_TIMEOUT_S`. The lock file and
-        the log stay open between turns (a few sessions' worth, the least recently used closed
-        first): a turn's save is then a handful of system calls on open descriptors, not a
-        dozen path lookups, which cost milliseconds a turn in the service.
+        Another process's hold is waited for up to :data:`LOCK_TIMEOUT_S`; ``wait=False``
+        raises :class:`Busy` at once instead (an event loop must never wait). The lock file
+        and the log stay open between turns (a few sessions' worth, the least recently used
+        closed first): a turn's save is then a handful of system calls on open descriptors,
+        not a dozen path look-ups, which cost milliseconds a turn in the service.
         """
+        if self.folder is None:
+            yield None
+            return
         for _ in range(3):
             handle = self._handle(session_id)
-            handle.mutex.acquire()
+            if not handle.mutex.acquire(blocking=wait):
+                raise Busy(f"session {session_id}: its log is in use")
             try:
                 if handle.closed:  # closed by another thread making room: open it again
                     continue
-                if handle.depth == 0 and not self._flock(session_id, handle):
+                if handle.depth == 0 and not self._flock(session_id, handle, wait):
                     continue
                 handle.depth += 1
                 try:
@@ -283,7 +289,7 @@ class SessionStore:
         raise NarrobError(f"session {session_id}: its lock file keeps disappearing")
 
     @staticmethod
-    def _flock(session_id: str, handle: _Open) -> bool:
+    def _flock(session_id: str, handle: _Open, wait: bool) -> bool:
         """Take the lock file; False when it turned out deleted (the handle is closed then)."""
         deadline = time.monotonic() + LOCK_TIMEOUT_S
         while True:
@@ -291,6 +297,8 @@ class SessionStore:
                 fcntl.flock(handle.lock_fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
                 break
             except BlockingIOError:
+                if not wait:
+                    raise Busy(f"session {session_id}: another process is writing its log") from None
                 if time.monotonic() > deadline:
                     raise NarrobError(f"session {session_id}: another process has held its log for more "
                                       f"than {LOCK_TIMEOUT_S:g} s; try again") from None
@@ -342,7 +350,7 @@ class SessionStore:
         if path is None:
             return
         try:
-            with self._lock(session_id) as handle:
+            with self.hold(session_id) as handle:
                 self._save_locked(session_id, path, events, handle)
         except OSError as exc:
             raise NarrobError(f"{path}: cannot write the session log ({exc.strerror or exc})") from None
@@ -432,6 +440,11 @@ LOCK_TIMEOUT_S = 10.0
 
 #: Sessions whose lock file and log a store keeps open (two descriptors each).
 OPEN_SESSIONS = 64
+
+
+class Busy(NarrobError):
+    """A session's log, or the dialogue, is in use by another thread or process, and the
+    caller asked not to wait (``wait=False``)."""
 
 
 class _Open:

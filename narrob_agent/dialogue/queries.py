@@ -192,6 +192,15 @@ class KBQueries:
         # The lexicon is read by the understanding layer, not said: it is never cut short.
         return [str(r) for r in rows][:None if name == "lexicon" else _MAX_ROWS]
 
+    def prepare(self) -> None:
+        """Load what the queries load on first use: WordNet, and every story's profile (a
+        story without a cached one is annotated now, not when a user first asks about it)."""
+        wn = self._wn()
+        if wn is not None:
+            wn.synsets("castle")
+        for story in self._stories():
+            self._profiles_get(story)
+
     # -- stories --------------------------------------------------------------------------
     def _stories(self):
         return [c for c in self._concepts() if c.kind == "Story"] if self.kb is not None else []

@@ -70,6 +70,9 @@ class Health(BaseModel):
     robot: bool = Field(description="Whether the service drives a robot.")
     frames: bool = Field(description="Whether the robot's picture is streamed (a simulated robot).")
     events: bool = Field(description="Whether the agent streams its events (storyteller, replies).")
+    prepared: bool = Field(description="Whether the agent has loaded what answering loads on first use "
+                                       "(WordNet, the stories' profiles; seconds after start): until then "
+                                       "every turn runs in the thread pool.")
     uptime_s: float
 
 
@@ -164,7 +167,8 @@ def create_app(agent, config: ServiceConfig | None = None) -> FastAPI:
         return {"status": "ok", "version": __version__, "sessions": runner().session_count,
                 "robot": getattr(agent, "robot", None) is not None,
                 "frames": streamer is not None and not streamer.unavailable,
-                "events": bool(parts.get("events")), "uptime_s": round(time.monotonic() - started, 3)}
+                "events": bool(parts.get("events")), "prepared": runner().answers_on_loop,
+                "uptime_s": round(time.monotonic() - started, 3)}
 
     @app.post("/api/sessions/{session}/turns", response_model=TurnOut, tags=["dialogue"])
     async def turn(session: str, body: TurnIn) -> dict:

@@ -1,23 +1,39 @@
-"""Running turns: a thread pool for all sessions, one turn at a time within a session.
+"""Running turns: the dialogue on the event loop, the robot's part in a thread pool, one turn
+at a time within a session.
 
-A turn may take seconds (a gesture played back on the robot), so turns never run on the
-event loop: each goes to a shared pool of threads, so one session's slow turn does not
-hold up another's. Within a session the turns keep their order (an asyncio lock per
-session; asyncio's locks are first come, first served). A token bucket per session
-bounds how fast one client may send turns.
+A turn has two halves (:meth:`Agent.begin` and :meth:`Agent.finish`): the dialogue's answer,
+well under a millisecond, and the actions it asks for, which may take seconds (a gesture
+played back on the robot). The answer is computed on the event loop itself, without waiting
+for any lock (``wait=False``: when another thread is in the dialogue, it is tried again a
+moment later, and after a few tries the turn goes to the pool); only the actions go to a
+shared pool of threads, so one session's slow turn does not hold up another's, and a turn
+that moves nothing never changes threads (each hand-over between threads cost about a
+millisecond on a busy 2-core machine). Until the agent has loaded what answering loads on
+first use (WordNet takes seconds: :meth:`Agent.prepare`, run in the pool at start), and
+for an agent without the two halves, whole turns go to the pool. Within a session the turns
+keep their order (an asyncio lock per session; asyncio's locks are first come, first
+served). A token bucket per session bounds how fast one client may send turns.
 """
 
 from __future__ import annotations
 
 import asyncio
+import logging
 import time
 from collections import OrderedDict
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
-from narrob_agent.dialogue.events import check_session_id
+from narrob_agent.dialogue.events import Busy, check_session_id
 from narrob_agent.errors import NarrobError
 from narrob_agent.service.config import ServiceConfig
+
+
+log = logging.getLogger(__name__)
+
+#: Pauses (s) before the answer on the event loop is tried again while another thread is in
+#: the dialogue (a turn holds it for about 0.3 ms); after the last, the turn goes to the pool.
+RETRY_S = (0.0002, 0.0005, 0.001, 0.002)
 
 
 class LimitError(NarrobError):
@@ -60,6 +76,17 @@ class TurnRunner:
         self.pool = ThreadPoolExecutor(config.workers, thread_name_prefix="narrob-turn")
         # Sessions seen, least recently used first: their locks and buckets.
         self._sessions: OrderedDict[str, tuple[asyncio.Lock, _Bucket]] = OrderedDict()
+        self.answers_on_loop = False  # True once the agent is prepared (see the module)
+        if all(hasattr(agent, name) for name in ("begin", "finish", "prepare")):
+            self.pool.submit(self._prepare)
+
+    def _prepare(self) -> None:
+        try:
+            self.agent.prepare()
+        except Exception:  # noqa: BLE001 - turns still run, all of them in the pool
+            log.warning("the agent could not be prepared; every turn runs in the pool", exc_info=True)
+            return
+        self.answers_on_loop = True
 
     def session(self, session_id: str) -> tuple[asyncio.Lock, _Bucket]:
         check_session_id(session_id)
@@ -112,10 +139,28 @@ class TurnRunner:
         loop = asyncio.get_running_loop()
         async with lock:
             t0 = time.perf_counter()
-            turn = await loop.run_in_executor(self.pool, self.agent.handle, session_id, text)
+            result = await self._begin(session_id, text) if self.answers_on_loop else None
+            if result is None:
+                turn = await loop.run_in_executor(self.pool, self.agent.handle, session_id, text)
+            elif result.actions:
+                turn = await loop.run_in_executor(self.pool, self.agent.finish, session_id, result)
+            else:
+                turn = self.agent.finish(session_id, result)  # nothing to carry out
             seconds = time.perf_counter() - t0
         return TurnReply(session_id, list(turn.replies), [a.to_json() for a in turn.actions], turn.state,
                          seconds)
+
+    async def _begin(self, session_id: str, text: str):
+        """The dialogue's answer, computed here on the event loop without waiting; None when
+        another thread kept the dialogue busy through every try."""
+        for pause in (*RETRY_S, None):
+            try:
+                return self.agent.begin(session_id, text, wait=False)
+            except Busy:
+                if pause is None:
+                    return None
+                await asyncio.sleep(pause)
+        return None
 
     async def call(self, fn, *args):
         """Run a blocking call of the agent (stop, a KB read) on the pool."""

@@ -229,6 +229,45 @@ def test_many_sessions_at_once():
     assert len(e.sessions()) == 12
 
 
+def test_a_turn_that_must_not_wait_is_busy_and_changes_nothing(tmp_path):
+    """``wait=False`` (an event loop's turn) raises Busy at once while another thread is in the
+    dialogue or another process writes the session's log, and leaves the session as it was."""
+    import fcntl
+    import os
+
+    from narrob_agent.dialogue.events import Busy
+
+    e = _engine(store=SessionStore(tmp_path))
+    assert e.turn("s", "colour question", wait=False).reply.startswith("Hello.")
+    before = (tmp_path / "s.jsonl").read_bytes()
+    held, release = threading.Event(), threading.Event()
+
+    def hold_the_dialogue():
+        with e.kernel.lock:
+            held.set()
+            release.wait(10)
+
+    other = threading.Thread(target=hold_the_dialogue)
+    other.start()
+    held.wait(10)
+    try:
+        with pytest.raises(Busy):
+            e.turn("s", "red", wait=False)
+    finally:
+        release.set()
+        other.join(10)
+    fd = os.open(tmp_path / ".s.lock", os.O_RDWR)  # another process's hold on the log
+    fcntl.flock(fd, fcntl.LOCK_EX)
+    try:
+        with pytest.raises(Busy):
+            e.turn("s", "red", wait=False)
+    finally:
+        os.close(fd)
+    assert (tmp_path / "s.jsonl").read_bytes() == before
+    # The turn asked for twice and refused is answered once, as the first reply asked.
+    assert e.turn("s", "red", wait=False).reply == "I like red too."
+
+
 def test_long_sessions_are_compacted_without_changing_them(tmp_path, monkeypatch):
     import narrob_agent.dialogue.engine as engine_module
     from narrob_agent.dialogue.events import replay

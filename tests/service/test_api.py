@@ -9,6 +9,8 @@ import threading
 import time
 from pathlib import Path
 
+import pytest
+
 from narrob_agent.dialogue.script import check_turn, parse_script
 from narrob_agent.service import ServiceClient
 from narrob_agent.service.client import messages
@@ -159,41 +161,85 @@ def test_the_websocket_carries_turns_in_order_and_the_robots_picture(server):
     assert len(set(image.convert("L").getdata())) > 20  # a picture, not a blank frame
 
 
-def test_many_sessions_greeting_at_once_are_answered_while_the_head_settles(tmp_path):
+@pytest.fixture(scope="module")
+def live_agent(tmp_path_factory):
+    """A real agent on the wall clock, over the built-in knowledge base."""
+    from narrob_agent.agent import build_agent
+
+    folder = tmp_path_factory.mktemp("live")
+    agent = build_agent(folder / "kb", sessions_dir=folder / "sessions", realtime=True)
+    yield agent
+    agent.close()
+
+
+def test_many_sessions_greeting_at_once_are_answered_while_the_head_settles(live_agent):
     """On the wall clock a greeting turns the robot's head for 0.3 s. Twenty sessions greeting
     at once (6 s of motion, one after the other, on the one robot) are each answered at once,
     and so is another session's question; the head settles on the mood in the background."""
+    agent = live_agent
     import httpx
 
-    from narrob_agent.agent import build_agent
     from narrob_agent.narrate.expression import look
     from narrob_agent.service import ServiceConfig, running
 
-    agent = build_agent(tmp_path / "kb", sessions_dir=tmp_path / "sessions", realtime=True)
-    try:
-        with running(agent, ServiceConfig(port=0, workers=4), timeout=20) as url:
-            took: dict[str, float] = {}
+    with running(agent, ServiceConfig(port=0, workers=4), timeout=20) as url:
+        took: dict[str, float] = {}
 
-            def post(session, text):
-                t0 = time.monotonic()
-                with httpx.Client(base_url=url, timeout=30) as client:
-                    got = client.post(f"/api/sessions/{session}/turns", json={"text": text})
-                assert got.status_code == 200, got.text
-                took[session] = time.monotonic() - t0
-                return got.json()
+        def post(session, text):
+            t0 = time.monotonic()
+            with httpx.Client(base_url=url, timeout=30) as client:
+                got = client.post(f"/api/sessions/{session}/turns", json={"text": text})
+            assert got.status_code == 200, got.text
+            took[session] = time.monotonic() - t0
+            return got.json()
 
-            first = post("warm", "hello")
-            assert [a["action"] for a in first["actions"]] == ["ExpressEmotion"]
-            greeters = [threading.Thread(target=post, args=(f"g{k}", "hello")) for k in range(20)]
-            for t in greeters:
-                t.start()
-            post("asker", "what stories do you know?")
-            for t in greeters:
-                t.join(30)
-        assert len(took) == 22
-        assert max(took.values()) < 2.0, took  # not 6 s of motion queued on the one robot
-        assert agent.wait_idle("warm", timeout=5)
-        _eyes, _shoulders, pitch = look("joy")
-        assert abs(agent.robot.angles()["HeadPitch"] - pitch) < 0.05
-    finally:
-        agent.close()
+        first = post("warm", "hello")
+        assert [a["action"] for a in first["actions"]] == ["ExpressEmotion"]
+        greeters = [threading.Thread(target=post, args=(f"g{k}", "hello")) for k in range(20)]
+        for t in greeters:
+            t.start()
+        post("asker", "what stories do you know?")
+        for t in greeters:
+            t.join(30)
+    assert len(took) == 22
+    assert max(took.values()) < 2.0, took  # not 6 s of motion queued on the one robot
+    assert agent.wait_idle("warm", timeout=5)
+    _eyes, _shoulders, pitch = look("joy")
+    assert abs(agent.robot.angles()["HeadPitch"] - pitch) < 0.05
+
+
+def test_a_question_is_answered_while_every_turn_thread_moves_the_robot(live_agent):
+    """With one turn thread, busy playing a gesture on the wall clock for seconds, another
+    session's question is still answered at once: once the agent is prepared (the health
+    says so), the dialogue's answer is computed on the event loop and only the robot's part
+    goes to the pool."""
+    agent = live_agent
+    import httpx
+
+    from narrob_agent.service import ServiceConfig, running
+
+    with running(agent, ServiceConfig(port=0, workers=1), timeout=20) as url, \
+            httpx.Client(base_url=url, timeout=60) as client:
+        deadline = time.monotonic() + 60
+        while not client.get("/api/health").json()["prepared"]:
+            assert time.monotonic() < deadline, "the agent was never prepared"
+            time.sleep(0.1)
+        gesture: dict = {}
+
+        def wave():
+            t0 = time.monotonic()
+            with httpx.Client(base_url=url, timeout=60) as other:
+                gesture["body"] = other.post("/api/sessions/waver/turns", json={"text": "can you wave?"}).json()
+            gesture["s"] = time.monotonic() - t0
+
+        waving = threading.Thread(target=wave)
+        waving.start()
+        time.sleep(0.4)  # the gesture is under way on the one turn thread
+        t0 = time.monotonic()
+        answer = client.post("/api/sessions/asker/turns", json={"text": "what stories do you know?"}).json()
+        asked_s = time.monotonic() - t0
+        waving.join(60)
+    assert [a["action"] for a in gesture["body"]["actions"]] == ["PerformGesture"]
+    assert gesture["s"] > 1.0, gesture  # the gesture took its time on the wall clock...
+    assert answer["replies"][0].startswith("I know these stories")
+    assert asked_s < gesture["s"] - 0.6, (asked_s, gesture["s"])  # ...and the question did not wait for it
