@@ -2,8 +2,8 @@
 
 1. 50 WebSocket clients at once on loopback, each sending dialogue turns ("hello", "what
    stories do you know?" ...): turn latency p50/p99 as the client sees it (send to reply),
-   paced at 5 turns a second each (the headline), at a chat-like 1 turn a second each, and
-   flat out. Two of the six turns ("hello", "how are you?") express a mood, which aims the
+   paced at 5 turns a second each (the headline, three times), in step, at a chat-like 1 turn a
+   second each, flat out, and on the wall clock (the default ``narrob serve``). Two of the six turns ("hello", "how are you?") express a mood, which aims the
    robot's head: their p99 is given apart from the turns that move nothing. The server runs in
    its own process (``narrob serve --fast``, the simulated robot loaded), the clients in this
    one; the server's CPU time per turn is read from /proc (other work on the machine delays
@@ -36,9 +36,9 @@ TURNS = ["hello", "what stories do you know?", "how are you?", "what gestures do
 TARGET_P99_MS = 10.0
 
 
-def start_server(folder: Path, turn_rate: float) -> tuple[subprocess.Popen, str]:
-    cmd = [str(REPO / ".venv" / "bin" / "narrob"), "serve", "--port", "0", "--fast", "--kb", str(folder / "kb"),
-           "--turn-rate", str(turn_rate)]
+def start_server(folder: Path, turn_rate: float, realtime: bool = False) -> tuple[subprocess.Popen, str]:
+    cmd = [str(REPO / ".venv" / "bin" / "narrob"), "serve", "--port", "0", "--realtime" if realtime else "--fast",
+           "--kb", str(folder / "kb"), "--turn-rate", str(turn_rate)]
     proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, cwd=folder)
     deadline = time.monotonic() + 120
     assert proc.stderr is not None
@@ -117,27 +117,32 @@ async def load(url: str, clients: int, turns: int, pace_s: float, pid: int | Non
             "agent_p50": float(np.percentile(agent_ms, 50)), "agent_p99": float(np.percentile(agent_ms, 99))}
 
 
-#: (label, seconds between one client's turns, turns per client: None for --turns, in step).
-RUNS = (("paced, 5 turns/s each", 0.2, None, False), ("paced, in step (5 clients at once)", 0.2, None, True),
+#: (label, seconds between one client's turns, turns per client: None for --turns, in step),
+#: on the fast clock and then on the wall clock (the default `narrob serve`).
+RUNS = (*((f"paced, 5 turns/s each (run {k})", 0.2, None, False) for k in (1, 2, 3)),
+        ("paced, in step (5 clients at once)", 0.2, None, True),
         ("chat-like, 1 turn/s each", 1.0, 20, False), ("flat out", 0.0, None, False))
+WALL_CLOCK_RUNS = (("wall clock: paced, 5 turns/s each", 0.2, None, False),)
 
 
 def bench_turns(clients: int, turns: int) -> list[list]:
     rows = []
-    with tempfile.TemporaryDirectory() as tmp:
-        proc, url = start_server(Path(tmp), turn_rate=1000.0)
-        try:
-            asyncio.run(load(url, 2, 5, 0.0))  # warm-up: the first turns load the dialogue's parts
-            for label, pace, count, in_step in RUNS:
-                load_avg = os.getloadavg()[0]
-                r = asyncio.run(load(url, clients, count or turns, pace, proc.pid, in_step))
-                rows.append([label, clients, r["turns"], r["errors"], f"{r['rate']:.0f}", f"{r['p50']:.2f}",
-                             f"{r['p99']:.2f}", f"{r['still_p99']:.2f}", f"{r['max']:.1f}", f"{r['agent_p50']:.2f}",
-                             f"{r['agent_p99']:.2f}", f"{r['server_cpu_ms']:.2f}", f"{load_avg:.1f}"])
-                print(label, r, flush=True)
-        finally:
-            proc.terminate()
-            proc.wait(30)
+    for realtime, runs in ((False, RUNS), (True, WALL_CLOCK_RUNS)):
+        with tempfile.TemporaryDirectory() as tmp:
+            proc, url = start_server(Path(tmp), turn_rate=1000.0, realtime=realtime)
+            try:
+                asyncio.run(load(url, 2, 5, 0.0))  # warm-up
+                for label, pace, count, in_step in runs:
+                    load_avg = os.getloadavg()[0]
+                    r = asyncio.run(load(url, clients, count or turns, pace, proc.pid, in_step))
+                    rows.append([label, clients, r["turns"], r["errors"], f"{r['rate']:.0f}", f"{r['p50']:.2f}",
+                                 f"{r['p99']:.2f}", f"{r['still_p99']:.2f}", f"{r['max']:.1f}",
+                                 f"{r['agent_p50']:.2f}", f"{r['agent_p99']:.2f}", f"{r['server_cpu_ms']:.2f}",
+                                 f"{load_avg:.1f}"])
+                    print(label, r, flush=True)
+            finally:
+                proc.terminate()
+                proc.wait(30)
     return rows
 
 
@@ -201,15 +206,19 @@ def main() -> None:
     load_avg = os.getloadavg()[0]
     rows = bench_turns(args.clients, args.turns)
     cpu_rows = bench_agent_cpu(args.clients, args.turns)
-    body = [f"`narrob serve --fast` in its own process (the simulated robot loaded), {args.clients} WebSocket "
-            f"clients in one asyncio process on loopback, {args.turns} turns each (20 at the chat-like pace) of "
-            f"{', '.join(repr(t) for t in TURNS)}; latency is the client's, send to reply. 'hello' and 'how are "
-            "you?' express a mood, which aims the robot's head (0.3 s of simulated motion): the 'p99 ms, "
-            "nothing moved' column leaves them out. 'in agent' is the server's time from handing the turn to "
-            "its thread pool to the answer (waits for the GIL and the kernel lock included); 'server CPU' is "
-            "the server process's CPU time (all threads) over the run divided by the turns. The turn-rate limit "
-            f"was raised (`--turn-rate 1000`). Load average at the start: {load_avg:.1f}, and per run in the "
-            "last column (a 2-core machine shared with six other engineers' tests: numbers under load).",
+    body = [f"`narrob serve --fast` in its own process (the simulated robot loaded; the last run: `narrob serve`, "
+            f"on the wall clock, the default), {args.clients} WebSocket clients in one asyncio process on loopback, "
+            f"{args.turns} turns each (20 at the chat-like pace) of {', '.join(repr(t) for t in TURNS)}; latency "
+            "is the client's, send to reply. Each client sends a turn every 0.2 s (1 s chat-like) after its "
+            "answer, at its own phase (seeded; independent users), except 'in step': ten phases, five clients "
+            "sending at the same instant. The service is measured once it says it is prepared (/api/health: "
+            "WordNet loaded, seconds after start). 'hello' and 'how are you?' express a mood, which aims "
+            "the robot's head (0.3 s of motion: simulated in the turn on the fast clock, settling in the "
+            "background on the wall clock): the 'p99 ms, nothing moved' column leaves them out. 'in agent' is "
+            "the server's time from taking the turn to its answer (waits included); 'server CPU' is the server "
+            "process's CPU time (all threads) over the run divided by the turns. The turn-rate limit was raised "
+            f"(`--turn-rate 1000`). Load average at the start: {load_avg:.1f}, and per run in the last column "
+            "(2 cores).",
             "",
             table(["run", "clients", "turns", "errors", "turns/s", "p50 ms", "p99 ms", "p99 ms, nothing moved",
                    "max ms", "in agent p50 ms", "in agent p99 ms", "server CPU ms/turn", "load"], rows),

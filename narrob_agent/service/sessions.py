@@ -34,6 +34,8 @@ log = logging.getLogger(__name__)
 #: Pauses (s) before the answer on the event loop is tried again while another thread is in
 #: the dialogue (a turn holds it for about 0.3 ms); after the last, the turn goes to the pool.
 RETRY_S = (0.0002, 0.0005, 0.001, 0.002)
+#: An answer on the event loop slower than this (s) is logged: it held up every session.
+SLOW_ANSWER_S = 0.05
 
 
 class LimitError(NarrobError):
@@ -155,7 +157,12 @@ class TurnRunner:
         another thread kept the dialogue busy through every try."""
         for pause in (*RETRY_S, None):
             try:
-                return self.agent.begin(session_id, text, wait=False)
+                t0 = time.perf_counter()
+                result = self.agent.begin(session_id, text, wait=False)
+                took = time.perf_counter() - t0
+                if took > SLOW_ANSWER_S:  # every session waited for it: something loaded late
+                    log.warning("an answer took %.0f ms on the event loop (%r)", took * 1000, text[:60])
+                return result
             except Busy:
                 if pause is None:
                     return None
