@@ -43,6 +43,7 @@ SLOW_FIRST = (
     "tui/test_app.py",                 # 38 s: stories on the wall clock
     "test_reliability.py",             # 36 s: one narrob process per case
     "narrate/test_batch.py",           # 34 s: worker processes, a Dask cluster
+    "service/test_api.py",             # 29 s: real servers, two agents on the wall clock
     "gestures/test_hand.py",           # 21 s
     "test_packaging.py",               # 19 s: a wheel built and installed
     "ontology/test_persistence.py",    # 17 s
