@@ -8,7 +8,9 @@
    latency is from the moment a frame has been read to the moment its commands were
    given to the robot (physics stepping and rendering excluded), per frame.
 
-Run: ``.venv/bin/python benchmarks/bench_gestures.py``
+Run: ``.venv/bin/python benchmarks/bench_gestures.py`` (``--against COMMIT`` also times ``narrob map``
+with the package as it was at COMMIT, in turn with the present one: a fair before and after on a
+shared machine).
 """
 
 from __future__ import annotations
@@ -212,10 +214,17 @@ def bench_stream(seconds: float = 10.0, fps: float = 30.0) -> dict:
 
 
 def main() -> None:
+    # --against COMMIT: also the map command with the package as it was at COMMIT, in turn with now.
+    against = sys.argv[sys.argv.index("--against") + 1] if "--against" in sys.argv[:-1] else None
     batch = bench_batch()
+    shared = _report.shared_dir()
+    phases = _map_phases(shared, 100) if shared is not None else []
     stream = bench_stream()
     body = "### Batch mapping (vectorised)\n\n" + _report.table(
         ["what", "frames", "time", "frames/s"], batch)
+    if phases:
+        body += ("\n\n### Where `narrob map`'s time goes (the same 105,000 frames, its library calls in one process)"
+                 "\n\n" + _report.table(["step", "wall", "CPU"], phases))
     body += ("\n\n### Streaming mimic from a named pipe (NiTE frames at 30 frames/s, MuJoCo Pepper)\n\n"
              + _report.table(["frames", "wall time", "frames/s handled", "latency p50", "latency p99", "latency max"],
                              [[stream["frames"], f"{stream['wall_s']:.2f} s", f"{stream['fps']:.1f}",
@@ -225,22 +234,75 @@ def main() -> None:
              "cleaned all in step (one sample of every stretch at a time), and the velocity limiter redoes only "
              "the frames whose predecessor changed until nothing changes. The `narrob map` row is the command as "
              "a user runs it: Python's start, the Kinect text read by the vectorised number reader "
-             "(`gestures/textnum.py`), the pipeline and the JSON lines written; timed by wall clock and by the "
-             "child's CPU time, the steadier figure on a shared machine (load average "
-             f"{os.getloadavg()[0]:.1f} when this ran, on 2 cores shared by 7 engineers' jobs, so every figure "
-             "here is below what a quiet machine gives). The child keeps its bytecode (as an installed package "
-             "does); this machine's PYTHONDONTWRITEBYTECODE would otherwise recompile the package at every start.")
+             "(`gestures/textnum.py`), the pipeline and the JSON lines written; the best of three runs, timed by "
+             "wall clock and by the child's CPU time (user + system), the steadier figure on a shared machine; "
+             "the load average is the 1-minute one before and after the runs (when this ran: "
+             f"{os.getloadavg()[0]:.1f}, on 2 processors shared with other engineers' test runs, so every "
+             "figure here is below what a quiet machine gives). The child keeps its bytecode (as an installed "
+             "package does); this machine's PYTHONDONTWRITEBYTECODE would otherwise recompile the package at "
+             "every start. The row is defined as before: 105,000 frames is 58 minutes of Kinect at 30 frames/s, "
+             "a long file, where Python's start weighs little; a usual take (the one-recording row, 5 seconds of "
+             "gesture) is nearly all start-up, Python with click and numpy.")
+    body += ("\n\nThe phases table times what the command does in one process: `SkeletonSource.arrays` (read "
+             "and parse, only the columns of the nine joints the mapping uses), `GesturePipeline.run` and the "
+             "JSON lines written by `Commands.to_jsonl`; the middle of three runs. The number reader decodes "
+             "a file's blocks on threads when processors are idle (nothing else running on them, from "
+             "`/proc/loadavg`); on a busy machine it keeps to one (threads there cost a third more CPU time "
+             "and finish no sooner).")
     body += ("\n\nBefore issue 15.4's rework (this section on 2026-12-16 06:37, load 10.6): the whole pipeline on "
              "the real recordings x100 36,397 frames/s; the `narrob map` row 10,736 ms wall, 3,112 ms CPU "
-             "(9,780 wall, 33,742 CPU frames/s). Counted in instructions, which load does not change "
-             "(valgrind, `narrob map` on the six recordings 10 times over, 10,500 frames, bytecode cached): "
-             "1,995 million before, 1,238 million after, of which 564 million are Python's and `narrob`'s "
-             "start (`narrob --help`): the map's own work went from 1,432 to 675 million (2.1 times fewer).")
+             "(9,780 wall, 33,742 CPU frames/s). After its first round (10:41, load 0.7): 1,411 ms wall, "
+             "1,491 ms CPU (74,397 wall, 70,438 CPU frames/s).")
+    if against and shared is not None:
+        body += _map_against(shared, against)
     body += ("\n\nLatency: from a frame read off the pipe to its three joint-group commands given to the "
              "robot (mapping, despike, smoothing, mirror, limits, `set_targets`); physics stepping and "
              "rendering excluded. Targets: batch at least 100,000 frames/s, streaming p99 under 2 ms.")
     print(body)
     _report.write_section("gestures", "Gestures: mapping throughput and mimic latency", body)
+
+
+def _map_against(shared: Path, commit: str, rounds: int = 7) -> str:
+    """The map row's command with the package as it was at ``commit`` and as it is now, run in
+    turn ``rounds`` times each on the same file: on a shared machine the only fair before and
+    after (the load is the same for both). The best and the median of each, by wall and CPU."""
+    import resource
+
+    parts = [f.read_text().strip() for f in sorted((shared / "data" / "kinect2-labanotation").glob("*.csv"))]
+    times: dict[str, list[tuple[float, float]]] = {commit: [], "now": []}
+    with tempfile.TemporaryDirectory() as tmp:
+        old = Path(tmp) / "old"
+        old.mkdir()
+        archive = subprocess.run(["git", "archive", commit, "narrob_agent"], cwd=_report.REPO, check=True,
+                                 capture_output=True).stdout
+        subprocess.run(["tar", "-x", "-C", str(old)], input=archive, check=True)
+        csv = Path(tmp) / "six-x100.csv"
+        csv.write_text("\n".join(parts * 100) + "\n")
+        cmd = [sys.executable, "-c", "from narrob_agent.cli import main; main()",
+               "map", "--source", f"kinect2:{csv}", "-o", str(Path(tmp) / "out.jsonl")]
+        base = {k: v for k, v in os.environ.items() if k not in ("PYTHONDONTWRITEBYTECODE", "PYTHONPATH")}
+        envs = {commit: dict(base, PYTHONPATH=str(old), PYTHONPYCACHEPREFIX=str(Path(tmp) / "bc-old")),
+                "now": dict(base, PYTHONPYCACHEPREFIX=str(Path(tmp) / "bc-now"))}
+        # Run outside the repository: ``python -c`` puts the working folder first on the path.
+        for env in envs.values():
+            subprocess.run(cmd, check=True, capture_output=True, env=env, cwd=tmp)
+        load = os.getloadavg()[0]
+        for _ in range(rounds):
+            for name, env in envs.items():
+                before = resource.getrusage(resource.RUSAGE_CHILDREN)
+                wall = _timed(lambda: subprocess.run(cmd, check=True, capture_output=True, env=env, cwd=tmp))
+                after = resource.getrusage(resource.RUSAGE_CHILDREN)
+                times[name].append((wall, after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime))
+    out = []
+    for name, runs in times.items():
+        walls, cpus = sorted(w for w, _ in runs), sorted(c for _, c in runs)
+        out.append(f"{'package at ' + commit if name == commit else 'now'}: best {walls[0] * 1000:,.0f} ms wall "
+                   f"({105_000 / walls[0]:,.0f} frames/s), {cpus[0] * 1000:,.0f} ms CPU "
+                   f"({105_000 / cpus[0]:,.0f} frames/s); median {walls[rounds // 2] * 1000:,.0f} ms wall, "
+                   f"{cpus[rounds // 2] * 1000:,.0f} ms CPU")
+    return (f"\n\nThe `narrob map` row against the package at {commit}, both run in turn {rounds} times on the same "
+            f"file (load {load:.1f}-{os.getloadavg()[0]:.1f}; `bench_gestures.py --against {commit}`): "
+            + "; ".join(out) + ".")
 
 
 if __name__ == "__main__":
