@@ -15,6 +15,7 @@ import numpy as np
 
 from narrob_agent.gestures.filters import Limiter, LineOfBestFit
 from narrob_agent.gestures.mapping import SkeletonMapper, mirror_angles
+from narrob_agent.gestures.parallel import each, idle_processors
 from narrob_agent.gestures.records import RECORD_JOINTS
 from narrob_agent.gestures.skeleton import MIN_CONFIDENCE, PART_JOINTS, SkeletonFrame, part_valid, stack_frames
 from narrob_agent.robot.joints import REST_POSE
@@ -293,6 +294,10 @@ def map_to_jsonl(source, pipeline: GesturePipeline, write) -> int:
     t, pos, quat, conf, oconf = source.arrays(joints=MAPPED_JOINTS)
     commands = pipeline.run(times_s=t, positions_m=pos, quaternions=quat, position_confidence=conf,
                             orientation_confidence=oconf, part_validity=getattr(source, "part_validity", None))
-    for lo in range(0, len(t), MAP_BLOCK):
-        write(commands.to_jsonl(lo, lo + MAP_BLOCK))
+    # Blocks are written in order; as many as there are idle processors are formatted at once.
+    starts = list(range(0, len(t), MAP_BLOCK))
+    threads = idle_processors() if len(starts) > 1 else 1
+    for at in range(0, len(starts), threads):
+        for data in each(starts[at:at + threads], lambda lo: commands.to_jsonl(lo, lo + MAP_BLOCK), threads) or ():
+            write(data)
     return len(t)

@@ -17,10 +17,9 @@ names the line of any error.
 
 from __future__ import annotations
 
-import os
-import threading
-
 import numpy as np
+
+from narrob_agent.gestures.parallel import each
 
 __all__ = ["delimited_columns"]
 
@@ -134,58 +133,11 @@ def delimited_columns(data: bytes, sep: bytes, columns: list[int], width: int) -
         hi = text.find(b"\n", min(lo + _BLOCK_BYTES, end)) + 1
         bounds.append((lo, hi))
         lo = hi
-    parts = _each(bounds, lambda lo, hi: _block(b, windows, text, lo, hi, sep[0], width, cols))
+    # The blocks share nothing: on threads when processors are idle.
+    parts = each(bounds, lambda span: _block(b, windows, text, span[0], span[1], sep[0], width, cols))
     if parts is None:
         return None
     return np.concatenate(parts) if len(parts) > 1 else parts[0]
-
-
-def _workers() -> int:
-    """Threads for the blocks: the processors this process may use that nothing else is
-    running on (1 to 4). On a busy machine more threads only fight for the interpreter lock
-    (a third more processor time, no sooner done, measured on 2 shared processors)."""
-    try:
-        count = len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):   # not on Linux
-        count = os.cpu_count() or 1
-    try:   # Linux: the tasks running or ready to run now, this one among them
-        with open("/proc/loadavg", "rb") as handle:
-            busy = int(handle.read().split()[3].split(b"/")[0]) - 1
-    except (OSError, ValueError, IndexError):
-        busy = 0
-    return max(1, min(count - busy, 4))
-
-
-def _each(bounds: list[tuple[int, int]], work) -> list[np.ndarray] | None:
-    """``work(lo, hi)`` of every block, in order, on :func:`_workers` threads (numpy lets go of
-    the interpreter inside each operation, so the blocks decode in parallel); None as soon as
-    one block is None."""
-    out: list[np.ndarray | None] = [None] * len(bounds)
-    order = iter(range(len(bounds)))     # shared: each block is taken once (next() holds the GIL)
-    failed: list[BaseException | None] = []
-
-    def run() -> None:
-        try:
-            for i in order:
-                got = work(*bounds[i])
-                if got is None:
-                    failed.append(None)
-                if failed:
-                    return
-                out[i] = got
-        except BaseException as exc:  # noqa: BLE001  (raised again in the caller's thread)
-            failed.append(exc)
-
-    helpers = [threading.Thread(target=run, daemon=True) for _ in range(min(_workers(), len(bounds)) - 1)]
-    for thread in helpers:
-        thread.start()
-    run()
-    for thread in helpers:
-        thread.join()
-    for exc in failed:
-        if exc is not None:
-            raise exc
-    return None if failed else [got for got in out if got is not None]
 
 
 def _block(b: np.ndarray, windows: np.ndarray, text: bytes, lo: int, hi: int, sep: int, width: int,

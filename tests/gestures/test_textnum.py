@@ -61,10 +61,10 @@ def test_real_kinect_v2_recordings_read_as_the_line_by_line_reader_reads_them(sh
 
 
 def test_many_blocks_read_on_threads_give_the_same_values(monkeypatch):
-    from narrob_agent.gestures import textnum
+    from narrob_agent.gestures import parallel, textnum
 
     monkeypatch.setattr(textnum, "_BLOCK_BYTES", 256)   # some hundred blocks, shared by the threads
-    monkeypatch.setattr(textnum, "_workers", lambda: 3)
+    monkeypatch.setattr(parallel, "idle_processors", lambda: 3)
     rng = np.random.default_rng(5)
     rows = [_numbers(rng, 5) for _ in range(4000)]
     text = "".join(",".join(r) + ",\n" for r in rows).encode()

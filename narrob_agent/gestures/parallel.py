@@ -1,0 +1,71 @@
+"""Independent pieces of array work on threads, when processors are idle.
+
+numpy lets go of the interpreter lock inside each operation on a large array, so pieces of
+work that share nothing (the blocks of a text file, the blocks of ``narrob map``'s output)
+run side by side on threads. Only on processors nothing else is running on: on a busy
+machine the threads only fight for the lock (measured on 2 shared processors: a third more
+processor time, finished no sooner).
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+from collections.abc import Callable, Sequence
+from typing import TypeVar
+
+__all__ = ["each", "idle_processors"]
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+#: Threads used at most (numpy's operations are memory-bound beyond a few).
+MOST = 4
+
+
+def idle_processors() -> int:
+    """The processors this process may use that nothing else is running on, this one
+    counted as idle (1 to :data:`MOST`); Linux's ``/proc/loadavg`` tells what runs now."""
+    try:
+        count = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):   # not on Linux
+        count = os.cpu_count() or 1
+    try:   # the tasks running or ready to run at this moment, this one among them
+        with open("/proc/loadavg", "rb") as handle:
+            busy = int(handle.read().split()[3].split(b"/")[0]) - 1
+    except (OSError, ValueError, IndexError):
+        busy = 0
+    return max(1, min(count - busy, MOST))
+
+
+def each(items: Sequence[T], work: Callable[[T], R | None], threads: int | None = None) -> list[R] | None:
+    """``work(item)`` of every item, in order, on ``threads`` threads (default: the idle
+    processors; the caller's thread is one of them); None as soon as one gives None.
+    An exception in any thread is raised again here."""
+    count = min(idle_processors() if threads is None else threads, len(items))
+    out: list[R | None] = [None] * len(items)
+    order = iter(range(len(items)))     # shared: each item is taken once (next() holds the lock)
+    failed: list[BaseException | None] = []
+
+    def run() -> None:
+        try:
+            for i in order:
+                got = work(items[i])
+                if got is None:
+                    failed.append(None)
+                if failed:
+                    return
+                out[i] = got
+        except BaseException as exc:  # noqa: BLE001  (raised again in the caller's thread)
+            failed.append(exc)
+
+    helpers = [threading.Thread(target=run, daemon=True) for _ in range(count - 1)]
+    for thread in helpers:
+        thread.start()
+    run()
+    for thread in helpers:
+        thread.join()
+    for exc in failed:
+        if exc is not None:
+            raise exc
+    return None if failed else [got for got in out if got is not None]
