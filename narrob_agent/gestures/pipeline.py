@@ -82,13 +82,14 @@ def _angle_words(angles: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     size = np.abs(micro)
     if not (size < 1e7).all():   # also NaN
         return None
-    mag = size.astype(np.int64)
-    whole = mag // 1_000_000
-    frac = mag - whole * 1_000_000
-    high = frac // 1000
-    word = (whole + ord("0")).astype(np.uint64) | np.uint64(ord(".") << 8)
-    word |= _THREE_WORD[high] << np.uint64(16)
-    word |= _THREE_WORD[frac - high * 1000] << np.uint64(40)
+    # The parts by float division, exact (an integer below 1e7 over 1e6 or 1e3 never rounds
+    # up to the next integer) and quicker than integer division, which has no vector form.
+    whole = np.floor(size / 1e6)
+    frac = size - whole * 1e6
+    high = np.floor(frac / 1e3)
+    word = (whole.astype(np.uint64) + np.uint64(ord("0"))) | np.uint64(ord(".") << 8)
+    word |= _THREE_WORD[high.astype(np.intp)] << np.uint64(16)
+    word |= _THREE_WORD[(frac - high * 1e3).astype(np.intp)] << np.uint64(40)
     return np.where(micro < 0, np.uint8(ord("-")), np.uint8(0)), word
 
 
