@@ -295,10 +295,47 @@ def map_to_jsonl(source, pipeline: GesturePipeline, write) -> int:
     t, pos, quat, conf, oconf = source.arrays(joints=MAPPED_JOINTS)
     commands = pipeline.run(times_s=t, positions_m=pos, quaternions=quat, position_confidence=conf,
                             orientation_confidence=oconf, part_validity=getattr(source, "part_validity", None))
-    # Blocks are written in order; as many as there are idle processors are formatted at once.
     starts = list(range(0, len(t), MAP_BLOCK))
     threads = idle_processors() if len(starts) > 1 else 1
-    for at in range(0, len(starts), threads):
-        for data in each(starts[at:at + threads], lambda lo: commands.to_jsonl(lo, lo + MAP_BLOCK), threads) or ():
-            write(data)
+    if threads == 1:
+        for lo in starts:
+            write(commands.to_jsonl(lo, lo + MAP_BLOCK))
+        return len(t)
+    # Processors idle: as many blocks as there are formatted at once, and written (in order)
+    # by another thread while the next ones are formatted.
+    groups = (each(starts[at:at + threads], lambda lo: commands.to_jsonl(lo, lo + MAP_BLOCK), threads) or []
+              for at in range(0, len(starts), threads))
+    _write_behind(write, (data for group in groups for data in group))
     return len(t)
+
+
+def _write_behind(write, blocks) -> None:
+    """``write(data)`` of every block of ``blocks`` on a second thread (writing lets go of the
+    interpreter lock), so the next blocks are made meanwhile; the first error of ``write``
+    (a closed pipe, a full disk) is raised here, and no block after it is written."""
+    import queue
+    import threading
+
+    pending: queue.Queue = queue.Queue(maxsize=2)
+    failed: list[BaseException] = []
+
+    def writer() -> None:
+        while (data := pending.get()) is not None:
+            if not failed:
+                try:
+                    write(data)
+                except BaseException as exc:  # noqa: BLE001  (raised again in the caller's thread)
+                    failed.append(exc)
+
+    thread = threading.Thread(target=writer, daemon=True)
+    thread.start()
+    try:
+        for data in blocks:
+            if failed:
+                break
+            pending.put(data)
+    finally:
+        pending.put(None)
+        thread.join()
+    if failed:
+        raise failed[0]
