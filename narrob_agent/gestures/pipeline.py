@@ -25,6 +25,9 @@ _PART_COLS = (slice(0, 5), slice(5, 10), slice(10, 12))
 #: The joints the mapping reads (the others are never despiked: nothing uses them).
 MAPPED_JOINTS: tuple[int, ...] = tuple(sorted(int(j) for j in set().union(*PART_JOINTS.values())))
 _MAPPED = np.array(MAPPED_JOINTS)
+#: The same as a slice when the joints run on (they are 0..8): positions[:, _RUN] is a view.
+_RUN = slice(MAPPED_JOINTS[0], MAPPED_JOINTS[-1] + 1) \
+    if MAPPED_JOINTS == tuple(range(MAPPED_JOINTS[0], MAPPED_JOINTS[-1] + 1)) else _MAPPED
 
 
 @dataclass(frozen=True, eq=False)
@@ -243,8 +246,7 @@ class GesturePipeline:
         if usable.any():  # only frames with every joint usable are despiked, as in streaming
             rows = np.flatnonzero(usable)
             every = len(rows) == len(positions_m)   # the usual file: no gathers of rows
-            raw = (positions_m.take(_MAPPED, axis=1) if every else positions_m[rows[:, None], _MAPPED[None, :]]
-                   ).reshape(len(rows), -1)
+            raw = (positions_m[:, _RUN] if every else positions_m[rows[:, None], _MAPPED[None, :]]).reshape(len(rows), -1)
             cleaned = self.despiker.clean_batch(times_s if every else times_s[rows], raw)
             changed = np.flatnonzero((cleaned != raw).any(1))
             if len(changed):  # a few frames: the caller's array is left as it was
