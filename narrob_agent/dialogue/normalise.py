@@ -12,6 +12,12 @@ Two steps, each its own method, so the engine can try the lighter one first:
   same distance is far more frequent ("tel" -> "tell", but "jake" stays "jake"), and words
   the user capitalised are names unless they are close to one of the robot's own names.
 
+* :func:`learner` repairs the grammar of a learner of English in the few shapes requests
+  take: agreement ("my name are", "i has", "i are"), an age said the way other languages
+  say it ("i have 7 years"), a missing auxiliary ("what stories you know", "you can tell
+  a story?") and a missing article ("tell me story"). It is offered as a reading of its own
+  before the sentence as typed, never instead of it.
+
 Nothing here knows S-AIML: the engine decides which variant a category understood.
 """
 
@@ -214,6 +220,70 @@ class Normaliser:
         return best.term if not capitalised else best.term.capitalize()
 
 
+_SUBJECT = r"(?:i|you|we|they)"
+#: Verbs a question about the robot asks with an auxiliary ("what do you know").
+_ASKED = ("know|like|love|have|want|use|mean|think|prefer|call|need|do|play|remember|enjoy|"
+          "recommend|say|tell|show|make|feel|wish")
+#: Verbs of a request whose modal a learner leaves in front ("you can tell a story?").
+_REQUESTED = "tell|show|read|do|play|sing|make|help|say|know|dance|wave|teach|learn|give|explain|perform"
+_AUX = "do|does|did|can|could|will|would|should|are|is|am|was|were|have|has|had|may|might|must|shall"
+#: (pattern, replacement) applied in order on the lower-cased sentence.
+_LEARNER: tuple[tuple[re.Pattern[str], str], ...] = tuple((re.compile(p), r) for p, r in (
+    # "me name is", "mine name are": the possessive.
+    (r"^(?:me|mine|i) name\b", "my name"),
+    # Agreement of "be" and "have" with the subject.
+    (r"\b(my (?:name|age)) (?:are|be|am|were|was)\b", r"\1 is"),
+    (r"\b(?:my name|my names|my name's) (?:it is|its)\b", "my name is"),
+    (r"(^|[,.!?] |\band )i (?:is|are|be|ams?)\b", r"\1i am"),
+    (r"(^|[,.!?] |\band )(you|we|they) (?:is|am|be)\b", r"\1\2 are"),
+    (r"(^|[,.!?] |\band )i has\b", r"\1i have"),
+    # An age as a possession: "i have 7 years", "i am have seven year", "i got 6 years old".
+    (r"\bi (?:am )?(?:have|has|got|having) (\w+) (?:years?|yrs?)(?: old)?\b", r"i am \1 years old"),
+    (r"\bmy age (?:have|has) (\w+)\b", r"my age is \1"),
+    # A question word with no auxiliary: "what stories you know", "which one you like".
+    (rf"^((?:what|which|how many|how much|where|when|why|who)(?: (?!{_AUX}\b)\w+)?) ({_SUBJECT}) ({_ASKED})\b",
+     r"\1 do \2 \3"),
+    (rf"^((?:what|which|how many|how much|where|when|why|who)(?: (?!{_AUX}\b)\w+)?) ({_SUBJECT}) "
+     r"(can|could|will|would|should|did)\b", r"\1 \3 \2"),
+    # "how many story": the plural.
+    (r"^how many (story|tale|gesture|joke|song|move)\b", r"how many \1s"),
+    (r"\bhow many storys\b", "how many stories"),
+    # "what gesture can you do": asking what there is, the plural.
+    (r"^(what|which) (gesture|joke|song|move) (do|can|could|will) (you) (know|have|do|make|show|perform|tell)"
+     r"(?: me| us)?\s*(\?|$)", r"\1 \2s \3 \4 \5\6"),
+    (r"^(what|which) (story|tale) (do|can|could) (you) (know|have|tell|read)(?: me| us)?\s*(\?|$)",
+     r"\1 stories \3 \4 \5\6"),
+    # A modal or auxiliary left in front of its subject: "you can tell a story?".
+    (rf"^({_SUBJECT}) (can|could|will|would|do|did|should) ((?:{_REQUESTED})\b.*)$", r"\2 \1 \3"),
+    (r"^(you) ((?:know|like|have|remember)\b.*\?)$", r"do \1 \2"),
+    # A gesture's label after the word: "show me gesture wave".
+    (r"\b(show|do|make|perform)( me| us)? (?:a |the )?gesture (?!please|now|again|for|to|of|with|that|you|me)"
+     r"([a-z]+)(\?|$)", r"\1\2 the \3 gesture\4"),
+    # A missing article before a counted noun: "tell me story"; asking what there is, the
+    # plural: "do you know gesture?".
+    (r"\b(you (?:know|have)) (story|tale|gesture|joke|song|move)\b(?! of| about| with| called)", r"\1 any \2s"),
+    (r"\b(tell|show|know|have|want|hear|read|sing|learn)( me| us)? (story|tale|gesture|joke|song)\b",
+     r"\1\2 a \3"),
+    (r"^(what|who|which) (is|are|was) (story|name|title|moral|end|ending|mood|lesson|characters?|places?) "
+     r"(of|in|about)\b", r"\1 \2 the \3 \4"),
+))
+
+
+def learner(text: str) -> str:
+    """``text`` with a learner's grammar repaired (see the module docstring); the text itself
+    when no rule applies. Case is kept where nothing changed."""
+    low = " ".join(text.lower().split())
+    fixed = low
+    for pattern, replacement in _LEARNER:
+        fixed = pattern.sub(replacement, fixed)
+    fixed = re.sub(r"\ba a\b", "a", fixed).replace("storys", "stories")
+    if fixed == low:
+        return text
+    # The user's capitals back on the words kept (a name: "my name are Marco").
+    capitals = {w.lower(): w for w in text.split() if w[:1].isupper()}
+    return " ".join(capitals.get(w, w) if w != "i" else w for w in fixed.split())
+
+
 def _join(tokens: list[str]) -> str:
     out = ""
     for tok in tokens:
@@ -223,4 +293,4 @@ def _join(tokens: list[str]) -> str:
     return out
 
 
-__all__ = ["CHAT_WORDS", "WHOLE_TURN", "Normaliser", "english_frequencies"]
+__all__ = ["CHAT_WORDS", "WHOLE_TURN", "Normaliser", "english_frequencies", "learner"]

@@ -85,6 +85,24 @@ PROPERTIES: tuple[tuple[frozenset[str], str], ...] = (
      "what is the moral of {}"),
     (frozenset("end ending ends finish finishes".split()), "how does {} end"),
 )
+#: A short name of each property (the ``last_ask`` predicate), in the order of PROPERTIES.
+PROPERTY_NAMES = ("gestures", "mood", "characters", "places", "things", "length", "moral", "ending")
+
+
+def _property(have: set[str]) -> str:
+    """The template of the story property these words ask about, or ""."""
+    for prop_words, template in PROPERTIES:
+        if not have & prop_words:
+            continue
+        if template.startswith("how long") and not ({"how", "long"} <= have or have & {"length", "minutes",
+                                                                                       "duration"}):
+            continue
+        if template.startswith("how does") and not have & {"end", "ending"}:
+            continue
+        return template
+    return ""
+
+
 #: Story controls: (words, phrases, the request the telling state knows), first match wins.
 CONTROLS: tuple[tuple[frozenset[str], tuple[str, ...], str], ...] = (
     (frozenset("slower slowly slow".split()), ("less fast", "too fast"), "slower"),
@@ -377,6 +395,9 @@ class Rephraser:
         if not words or len(words) > 24:
             return []
         out: list[Reading] = []
+        again = self._same_again(words, memory)
+        if again:
+            return [Reading(again, True)]
         question = self._question(words, memory, text.rstrip().endswith("?"))
         if question:
             out.append(Reading(question, True))
@@ -436,14 +457,8 @@ class Rephraser:
             return f"which stories use the {gesture[0][1].label} gesture" if gesture else ""
         if have & {"stories", "tales"} and not have & {"story", "tale"}:
             return ""  # "which stories use the thunder gesture" asks about gestures
-        for prop_words, template in PROPERTIES:
-            if not have & prop_words:
-                continue
-            if template.startswith("how long") and not ({"how", "long"} <= have or have & {"length", "minutes",
-                                                                                           "duration"}):
-                continue
-            if template.startswith("how does") and not have & {"end", "ending"}:
-                continue
+        template = _property(have)
+        if template:
             if template.startswith("what places") and "where" in have:
                 template = "where does {} take place"
             story = self._story_in(words, memory)
@@ -454,6 +469,36 @@ class Rephraser:
                 story = memory["last_story"]
             return template.format(story) if story else ""
         return ""
+
+    def asked(self, reading: str) -> str:
+        """The name of the story property a question asks about ("gestures" for "what
+        gestures do you know?" or "which gestures does The Storm at Greywater Castle use"),
+        kept so that "and the castle one?" asks the same of another story; "" for none."""
+        words = _WORD.findall(reading.lower())
+        if not words or words[0] not in _QUESTION and not set(words[:6]) & _WH:
+            return ""
+        if words[0] == "who" and set(words[1:3]) & {"is", "are", "appears", "appear"} and "in" in words:
+            return "characters"  # "who is in the storm story?"
+        template = _property(set(words))
+        return next((name for name, (_w, t) in zip(PROPERTY_NAMES, PROPERTIES) if t == template), "")
+
+    def _same_again(self, words: list[str], memory: Mapping[str, str]) -> str:
+        """ "and the castle one?" after a question about a story property (or every story's
+        gestures): the same question of the story named ("" when none is named)."""
+        asked = memory.get("last_ask") or ""
+        m = _ELLIPSIS.match(" ".join(words)) if asked in PROPERTY_NAMES else None
+        if m is None:
+            return ""
+        rest = m.group(1).split()
+        while rest and rest[0] in ("in", "for", "of", "from", "with", "on"):
+            rest = rest[1:]
+        if not rest or len(rest) > 6 or not set(rest) & {"story", "tale", "one"} and not any(
+                s.label.lower() in " ".join(rest) for s in self.stories):
+            return ""
+        story = self._story_in(rest, memory)
+        if not story or story == LAST:
+            return ""
+        return PROPERTIES[PROPERTY_NAMES.index(asked)][1].format(story)
 
     def _control(self, core: list[str], state: str) -> str:
         """A story control however it is worded ("could you read a bit more slowly", "you

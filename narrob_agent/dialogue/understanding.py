@@ -3,6 +3,7 @@
 For each sentence it offers the engine *readings* to try in order, the lightest first, and
 the engine keeps the first one a specific category understands:
 
+0. a learner's grammar repaired, when a rule applies (each of the readings below of it first);
 1. the sentence with chat-speak, contractions and repeated letters normalised, a name
    introduced ("my name is lily and im 6" -> "my name is Lily") and references resolved
    against the discourse memory ("what did she do?", "who is in it?", "and the owl?");
@@ -24,7 +25,7 @@ from pathlib import Path
 from narrob_agent.dialogue import names as _names
 from narrob_agent.dialogue.discourse import Discourse, Lexicon
 from narrob_agent.dialogue.intents import Guess, IntentMatcher, read_intents
-from narrob_agent.dialogue.normalise import Normaliser
+from narrob_agent.dialogue.normalise import Normaliser, learner
 from narrob_agent.dialogue.rephrase import Rephraser
 
 log = logging.getLogger(__name__)
@@ -53,8 +54,14 @@ class Understanding:
         return cls(normaliser, discourse, matcher, Rephraser(discourse.lexicon) if discourse else None)
 
     def readings(self, text: str, memory: Mapping[str, str], state: str = "global") -> list[str]:
-        """The readings of one sentence to try, in order, without repeats."""
+        """The readings of one sentence to try, in order, without repeats: a learner's
+        grammar repaired ("my name are Marco", normalise.learner) first, then as typed."""
         light = self.normaliser.light(text)
+        repaired = learner(light)
+        out = self._readings(repaired, memory, state) if repaired != light else []
+        return out + [r for r in self._readings(light, memory, state) if r not in out]
+
+    def _readings(self, light: str, memory: Mapping[str, str], state: str) -> list[str]:
         light = self._named(light, state)
         out: list[str] = []
 
@@ -134,7 +141,11 @@ class Understanding:
         return self.intents.match(self.normaliser.correct(self.normaliser.light(text)))
 
     def remember(self, said: str, reply: str, actions: Sequence[object]) -> dict[str, str]:
-        return self.discourse.remember(said, reply, actions) if self.discourse else {}
+        out = self.discourse.remember(said, reply, actions) if self.discourse else {}
+        if self.rephraser is not None:
+            # The story property asked about, for "and the castle one?" (rephrase.py).
+            out["last_ask"] = self.rephraser.asked(said)
+        return out
 
 
 __all__ = ["NAME_STATES", "Understanding"]
