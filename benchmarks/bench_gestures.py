@@ -257,7 +257,9 @@ def main() -> None:
         body += _map_against(shared, against)
     body += ("\n\nLatency: from a frame read off the pipe to its three joint-group commands given to the "
              "robot (mapping, despike, smoothing, mirror, limits, `set_targets`); physics stepping and "
-             "rendering excluded. Targets: batch at least 100,000 frames/s, streaming p99 under 2 ms.")
+             "rendering excluded. Targets: batch at least 100,000 frames/s, the `narrob map` row 150,000 (issue "
+             "15.4; not reached on this busy machine, `docs/mapping.md` says what is left), streaming p99 under "
+             "2 ms.")
     print(body)
     _report.write_section("gestures", "Gestures: mapping throughput and mimic latency", body)
 
