@@ -25,6 +25,7 @@ __all__ = ["delimited_columns"]
 
 _U = np.uint64
 _HIGH = _U(0x8080808080808080)
+_ZEROS = _U(0x3030303030303030)
 _BIT4 = _U(0x1010101010101010)
 _NINE_UP = _U(0x7676767676767676)   # + this sets a byte's top bit when the byte (below 0x80) is above 9
 _ONE, _THREE, _FOUR, _FIFTY_TWO = _U(1), _U(3), _U(4), _U(52)
@@ -39,15 +40,12 @@ _CHUNK = 1 << 14
 
 def _masks() -> tuple[np.ndarray, ...]:
     """By a field's length (0..16 characters after its sign): the bytes of its two 8-byte words
-    that are the field's (the field ends the second word), and the same bytes as '0'."""
+    that are the field's (the field ends the second word)."""
     keep = [(1 << (8 * length)) - 1 << (8 * (16 - length)) for length in range(17)]
-    low = np.array([k & (2 ** 64 - 1) for k in keep], np.uint64)
-    high = np.array([k >> 64 for k in keep], np.uint64)
-    zeros = _U(0x3030303030303030)
-    return low, high, low & zeros, high & zeros
+    return np.array([k & (2 ** 64 - 1) for k in keep], np.uint64), np.array([k >> 64 for k in keep], np.uint64)
 
 
-_KEEP_LO, _KEEP_HI, _ZERO_LO, _ZERO_HI = _masks()
+_KEEP_LO, _KEEP_HI = _masks()
 
 
 def _point_tables() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -86,16 +84,17 @@ def _decode(b: np.ndarray, windows: np.ndarray, start: np.ndarray, end: np.ndarr
     # The 16 bytes that end with the field (one gather), as two little-endian words; the
     # bytes before it 0.
     both = windows[end - 16].view("<u8")
-    lo = both[0::2] & _KEEP_LO.take(size)
-    hi = both[1::2] & _KEEP_HI.take(size)
+    keep_lo, keep_hi = _KEEP_LO.take(size), _KEEP_HI.take(size)
+    lo = both[0::2] & keep_lo
+    hi = both[1::2] & keep_hi
     # Bit 4 set on each byte with bit 5 set and bit 4 clear: the point (and '-', '+', 'e',
     # which are no digits below either way).
     dot_lo = (lo >> _ONE) & ~lo & _BIT4
     dot_hi = (hi >> _ONE) & ~hi & _BIT4
     lo += dot_lo >> _THREE               # '.' + 2 is '0'
     hi += dot_hi >> _THREE
-    lo ^= _ZERO_LO.take(size)            # digits become 0..9, the bytes before the field stay 0
-    hi ^= _ZERO_HI.take(size)
+    lo ^= keep_lo & _ZEROS               # digits become 0..9, the bytes before the field stay 0
+    hi ^= keep_hi & _ZEROS
     flag = dot_hi | (dot_lo >> _FOUR)    # the point as one bit (two for two points)
     wrong = ((lo + _NINE_UP) | (hi + _NINE_UP)) & _HIGH | (flag & (flag - _ONE))
     odd = (wrong != 0) | ((length - 1).view(np.uint64) > 14) | (length <= (flag != 0))   # "." and "-" alone
