@@ -510,6 +510,11 @@ class KBQueries:
                 prof = self._profiles_get(story) if story is not None else None
                 gender = prof.gender(re.findall(r"[A-Za-z]+", c.label)) if prof is not None else ""
             rows.append("\t".join((c.kind, c.label, titles.get(c.story or "", ""), gender)))
+            if c.kind in ("Character", "Place", "Object") and (c.description or "").strip():
+                # What the knowledge base says of it, for a user who names it by a
+                # description ("the little cat": dialogue/describe.py).
+                text = " ".join(c.description.replace("\t", " ").split())
+                rows.append("\t".join(("Description", text, c.label, titles.get(c.story or "", ""))))
         for g in self.kb.gestures():
             for label in g.labels[:1]:
                 rows.append(f"Gesture\t{label}\t{g.name}\t")

@@ -7,6 +7,8 @@ the engine keeps the first one a specific category understands:
 1. the sentence with chat-speak, contractions and repeated letters normalised, a name
    introduced ("my name is lily and im 6" -> "my name is Lily") and references resolved
    against the discourse memory ("what did she do?", "who is in it?", "and the owl?");
+   then a character, place or thing named by a description replaced by its name ("who is
+   the little cat?" -> "who is Milo the kitten?", describe.py);
 2. the same without resolving (a pronoun that was no reference);
 3. the spelling corrected against the robot's vocabulary, resolved, then not.
 
@@ -26,7 +28,8 @@ from narrob_agent.dialogue import names as _names
 from narrob_agent.dialogue.discourse import Discourse, Lexicon
 from narrob_agent.dialogue.intents import Guess, IntentMatcher, read_intents
 from narrob_agent.dialogue.normalise import Normaliser, learner
-from narrob_agent.dialogue.rephrase import Rephraser
+from narrob_agent.dialogue.describe import Describer, descriptions_of
+from narrob_agent.dialogue.rephrase import Rephraser, load_wordnet
 
 log = logging.getLogger(__name__)
 
@@ -38,20 +41,33 @@ class Understanding:
     """Normaliser + names + discourse + intents (see the module docstring)."""
 
     def __init__(self, normaliser: Normaliser, discourse: Discourse | None = None,
-                 intents: IntentMatcher | None = None, rephraser: Rephraser | None = None):
+                 intents: IntentMatcher | None = None, rephraser: Rephraser | None = None,
+                 describer: Describer | None = None):
         self.normaliser, self.discourse, self.intents = normaliser, discourse, intents
-        self.rephraser = rephraser
+        self.rephraser, self.describer = rephraser, describer
 
     @classmethod
     def build(cls, vocabulary: Iterable[str], lexicon: Iterable[tuple[str, str, str, str]] = (),
               intents_file: str | Path | None = None) -> Understanding:
-        rows = list(lexicon)
+        everything = list(lexicon)
+        described = descriptions_of(everything)
+        rows = [r for r in everything if r[0] != "Description"]
         normaliser = Normaliser(vocabulary, [r[1] for r in rows])
         discourse = Discourse(Lexicon(rows)) if rows else None
         matcher = None
         if intents_file is not None and Path(intents_file).is_file():
             matcher = IntentMatcher(read_intents(intents_file))
-        return cls(normaliser, discourse, matcher, Rephraser(discourse.lexicon) if discourse else None)
+        describer = None
+        if discourse is not None and described:
+            # WordNet now, when the engine is built: never on a user's turn.
+            try:
+                wn = load_wordnet()
+            except Exception as exc:  # noqa: BLE001 - no WordNet: descriptions by their own words only
+                log.warning("no WordNet for descriptions: %s", exc)
+                wn = None
+            describer = Describer(discourse.lexicon.entries, described, wn)
+        rephraser = Rephraser(discourse.lexicon) if discourse else None
+        return cls(normaliser, discourse, matcher, rephraser, describer)
 
     def readings(self, text: str, memory: Mapping[str, str], state: str = "global") -> list[str]:
         """The readings of one sentence to try, in order, without repeats: a learner's
@@ -80,6 +96,14 @@ class Understanding:
         for r in rephrased:
             if r.first:
                 add(r.text)
+        if self.describer is not None and d is not None and self.rephraser is not None:
+            # "who is the little cat?" -> "who is Milo the kitten?" (describe.py), before
+            # the sentence as said, whose "the little cat" a dictionary would answer.
+            for said in dict.fromkeys((light, corrected)):
+                described = self.describer.rewrite(said, d.lexicon, memory, self.rephraser.story)
+                if described:
+                    add(described)
+                    break
         add(d.resolve(light, memory) if d else light)
         add(light)
         if corrected != light:

@@ -1,0 +1,357 @@
+"""Characters, places and things named by a description instead of their name.
+
+Users rarely say "Milo the kitten"; they say "the little cat", "the kitty", "the cobbler's
+daughter", "the girl of the shoe", "the boy who loves Milo", or ask "what is the kitten
+called?". A :class:`Describer` finds the one story entity such a noun phrase describes from
+what the knowledge base says of each entity (its label and description, its story, and the
+gender the story's parse gives a character) and from WordNet:
+
+* the phrase's *head* ("cat", "daughter", "lady") must fit a *kind* of the entity: a noun of
+  its label, or the head of its description's first phrase ("A very small, very curious grey
+  kitten with ..." -> kitten; "Grandma Nell's grandson" -> grandson, the possessor being a
+  relation). It fits when both share a WordNet synset ("girl" is a sense of "daughter",
+  "shoemaker" of "cobbler"), when the kind is a hyponym of the head ("owl" is a bird, "queen"
+  a noblewoman: "lady"), when the head is in the kind's gloss (a kitten is "a young domestic
+  cat"), or, for a person word ("boy", "woman"), when the entity is a person of that gender.
+  A misspelt head ("kitens", "gaurd") is read as the entity's kind one edit away.
+* every other content word (a modifier: "little", "grey"; a relation: "of the shoe", "who
+  loves Milo", "the king's girl") counts for the entity when its label, description or story
+  title holds the word or a WordNet synonym of it ("little" ~ "small"), and a little against
+  it otherwise; "in the kitten story" restricts the phrase to that story.
+
+The best entity wins when it is alone at the top (else the story talked about last breaks
+the tie, else nothing). :meth:`Describer.rewrite` replaces the description in a sentence by
+the entity's label, so the S-AIML's own questions ("who is X", "what did X do", "tell me
+about X") answer it; "what is the name of X" and "what is X called" become "who is X".
+WordNet is read when the describer is built (never during a turn); its look-ups are cached.
+"""
+
+from __future__ import annotations
+
+import logging
+import re
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+
+from narrob_agent.dialogue.discourse import Entry, Lexicon
+
+log = logging.getLogger(__name__)
+
+_WORD = re.compile(r"[a-z0-9]+(?:'s)?")
+#: Words that end the first phrase of a description (its head is the noun before them).
+_PHRASE_END = frozenset("with who which that whose where in on at by from of because so and through beside "
+                        "near for to under over".split())
+#: Words that start the part of a noun phrase after its head.
+_POST = frozenset("of in from with who that which at on by whose near".split())
+_DET = frozenset("the a an this that these those".split())
+_STOP = frozenset("the a an this that these those of in on at to for with from by and or is are was were be "
+                  "who which whose what where when why how it its his her their there very one story tale "
+                  "stories tales book do does did has have had not".split())
+_STORY_WORDS = frozenset(["story", "tale", "one"])
+#: Questions whose noun phrase is looked up, and where it starts.
+_NAME_FRAMES = (
+    re.compile(r"^(?:what|whats|what's) (?:is |was )?the name of (?P<np>.+?)\??$"),
+    re.compile(r"^(?:what|whats|what's) (?:is |was )?(?P<np>the .+?)(?:'s|s)? name\??$"),
+    re.compile(r"^(?:what|whats|what's|how) (?:is |was |are |were )?(?P<np>the .+?) (?:called|named)"
+               r"(?P<rest> (?:in|of|from|at) .+?)?\??$"),
+    re.compile(r"^what do (?:they|you|we|people) call (?P<np>the .+?)\??$"),
+    re.compile(r"^(?:what|which) name (?:does|did|has|had) (?P<np>the .+?)(?: have| got)?\??$"),
+)
+
+
+@dataclass(frozen=True)
+class _Features:
+    entry: Entry
+    kinds: tuple[str, ...]    # nouns naming what it is (label nouns, the description's head)
+    words: frozenset[str]     # every content word said of it (stems)
+    title: frozenset[str]     # its story's title words (stems)
+    person: bool              # one of its kinds is a person in WordNet
+
+
+def _stem(word: str) -> str:
+    word = word[:-2] if word.endswith("'s") else word
+    if len(word) > 4 and word.endswith("ies"):
+        return word[:-3] + "y"
+    if len(word) > 3 and word.endswith("s") and not word.endswith("ss"):
+        return word[:-1]
+    return word
+
+
+def _tokens(text: str) -> list[str]:
+    return _WORD.findall(text.lower().replace("\u2019", "'"))
+
+
+class Describer:
+    """Finds the entity a description names (see the module docstring).
+
+    Args:
+        entries: the lexicon's entries (characters, places and things are described).
+        descriptions: each entry label's description from the knowledge base.
+        wordnet: the NLTK WordNet reader, or None (then only words said of an entity count,
+            and a head must be one of its kinds as written).
+    """
+
+    def __init__(self, entries: Iterable[Entry], descriptions: Mapping[str, str], wordnet: object | None):
+        self._wn = wordnet
+        self._synsets: dict[tuple[str, str], tuple] = {}
+        self._fits: dict[tuple[str, str], float] = {}
+        self._gender_of: dict[str, str] = {}
+        self._found: dict[tuple[str, str], Entry | None] = {}
+        entries = list(entries)
+        titles = {e.label: frozenset(_stem(w) for w in _tokens(e.label) if w not in _STOP)
+                  for e in entries if e.kind == "Story"}
+        self.features: list[_Features] = []
+        for e in entries:
+            if e.kind not in ("Character", "Place", "Object"):
+                continue
+            description = descriptions.get(e.label, "")
+            # A possessor is no kind ("the cobbler's shop" is a shop).
+            label = re.findall(r"[A-Za-z]+(?:'s)?", e.label.replace("\u2019", "'"))
+            # The label's words before a preposition ("the hut by the sea" is a hut).
+            label = label[:next((i for i, w in enumerate(label) if i and w.lower() in _PHRASE_END), len(label))]
+            kinds = [w.lower() for i, w in enumerate(label)
+                     if not w.endswith("'s") and w.lower() not in _STOP and self._noun(w.lower()) and
+                     # A capitalised word is a name ("Rowan" is no tree), but a title before one
+                     # is a kind ("King Aldric", "Princess Rowan").
+                     (w.islower() or i == 0 and len(e.label.split()) > 1 and self._is_person(w.lower()))]
+            head = self._head(description)
+            if head and head not in kinds:
+                kinds.append(head)
+            words = {_stem(w) for w in _tokens(f"{e.label} {description}") if w not in _STOP}
+            person = any(self._is_person(k) for k in kinds)
+            self.features.append(_Features(e, tuple(kinds), frozenset(words), titles.get(e.story, frozenset()),
+                                           person))
+        self._kind_words = {k for f in self.features for k in f.kinds}
+
+    # -- WordNet, cached --------------------------------------------------------------------
+    def _syn(self, word: str, pos: str = "") -> tuple:
+        key = (word, pos)
+        found = self._synsets.get(key)
+        if found is None:
+            found = ()
+            if self._wn is not None:
+                try:
+                    found = tuple(self._wn.synsets(word, pos=pos or None))  # type: ignore[attr-defined]
+                    if not found and word.endswith("s"):
+                        found = tuple(self._wn.synsets(_stem(word), pos=pos or None))  # type: ignore[attr-defined]
+                except (LookupError, OSError) as exc:
+                    log.warning("WordNet look-up failed: %s", exc)
+            self._synsets[key] = found
+        return found
+
+    def _noun(self, word: str) -> bool:
+        """A word used mostly as a noun (WordNet's sense counts): "kitten", not "small"."""
+        if self._wn is None or len(word) < 3:
+            return False
+        counts: dict[str, int] = {}
+        try:
+            for lemma in self._wn.lemmas(word):  # type: ignore[attr-defined]
+                counts[lemma.synset().pos()] = counts.get(lemma.synset().pos(), 0) + lemma.count() + 1
+        except (LookupError, OSError):
+            return False
+        noun = counts.get("n", 0)
+        return noun > 0 and noun >= sum(v for k, v in counts.items() if k != "n")
+
+    def _head(self, description: str) -> str:
+        """The head noun of a description's first phrase, after any possessor."""
+        tokens = re.findall(r"[a-z]+(?:'s)?|[,;.:]", description.lower().replace("\u2019", "'"))
+        head = ""
+        for tok in tokens:
+            if tok in _PHRASE_END or tok in ";.:" or tok == "," and head:
+                break
+            if tok == ",":
+                continue
+            if tok.endswith("'s"):
+                head = ""  # "Grandma Nell's grandson": the possessor is a relation
+                continue
+            if tok not in _STOP and self._noun(tok):
+                head = tok
+        return head
+
+    def _closure(self, synset) -> set:
+        return set(synset.closure(lambda s: s.hypernyms())) | {synset}
+
+    def _is_person(self, word: str) -> bool:
+        person = self._syn("person", "n")[:1]
+        return bool(person) and any(person[0] in self._closure(s) for s in self._syn(word, "n")[:2])
+
+    def _gender(self, word: str) -> str:
+        """ "f" or "m" for a person word ("girl", "lady", "man", "boy"), else ""."""
+        if word not in self._gender_of:
+            gender = ""
+            female, male = self._syn("female", "n")[1:2], self._syn("male", "n")[1:2]  # female person, male person
+            for s in self._syn(word, "n")[:2]:
+                up = self._closure(s)
+                if female and female[0] in up:
+                    gender = "f"
+                    break
+                if male and male[0] in up:
+                    gender = "m"
+                    break
+            self._gender_of[word] = gender
+        return self._gender_of[word]
+
+    def _fit(self, head: str, kind: str) -> float:
+        """How well the head noun said fits a kind of an entity: 1 the same sense, 0.8 a
+        kind of it or named in its gloss, 0 not."""
+        key = (head, kind)
+        if key in self._fits:
+            return self._fits[key]
+        score = 0.0
+        if _stem(head) == _stem(kind):
+            score = 1.0
+        else:
+            said = set(self._syn(head, "n"))
+            senses = self._syn(kind, "n")
+            if said and said & set(senses):
+                score = 1.0
+            elif said:
+                for s in senses[:2]:
+                    # A kind of it (an owl is a bird), or what its gloss says it is (a kitten
+                    # is "a young domestic cat"; "a push button at an outer door" is no door).
+                    gloss_head = self._head(s.definition())
+                    if said & self._closure(s) or gloss_head and (
+                            _stem(gloss_head) == _stem(head) or said & set(self._syn(gloss_head, "n")[:3])):
+                        score = 0.8
+                        break
+                if score == 0.0 and set(senses[:2]) & {x for h in self._syn(head, "n")[:2] for x in self._closure(h)}:
+                    score = 0.6  # the head is a kind of it ("the angler" for a fisherman)
+        self._fits[key] = score
+        return score
+
+    def _similar(self, word: str, words: frozenset[str]) -> bool:
+        """The word, or a WordNet synonym of it ("little" ~ "small"), is in ``words``."""
+        if _stem(word) in words:
+            return True
+        for s in self._syn(word)[:4]:
+            # An adjective's satellites too: "little" is "small", and "tiny" is like small.
+            for near in (s, *(s.similar_tos() if s.pos() in "as" else ())):
+                for lemma in near.lemma_names():
+                    if _stem(lemma.lower()) in words:
+                        return True
+        return False
+
+    def _opposed(self, word: str, f: _Features) -> bool:
+        """An antonym of the word (WordNet) is said of the entity or in its kinds' glosses."""
+        opposite = {_stem(a.name().lower()) for s in self._syn(word, "a")[:3] for lemma in s.lemmas()
+                    for a in lemma.antonyms()}
+        if not opposite:
+            return False
+        said = set(f.words)
+        for k in f.kinds:
+            for s in self._syn(k, "n")[:1]:
+                said |= {_stem(w) for w in _tokens(s.definition())}
+        return bool(opposite & said)
+
+    def _spelt(self, head: str) -> str:
+        """A head WordNet does not know read as the one kind word one edit away ("kitens")."""
+        if self._syn(head, "n") or len(head) < 4:
+            return head
+        from rapidfuzz.distance import DamerauLevenshtein
+
+        near = {k for k in self._kind_words if DamerauLevenshtein.distance(_stem(head), k) <= 1 or
+                DamerauLevenshtein.distance(head, k) <= 1}
+        return near.pop() if len(near) == 1 else head
+
+    # -- finding ----------------------------------------------------------------------------
+    def find(self, phrase: str, memory: Mapping[str, str], story_of: Callable[[list[str]], str | None]) -> Entry | None:
+        """The one entity the noun phrase describes ("the little cat", "the girl of the
+        shoe"), or None. ``story_of`` names the story a few words refer to ("kitten" -> The
+        Kitten Who Got Lost), for "in the kitten story"."""
+        key = (phrase, memory.get("last_story", ""))
+        if key in self._found:
+            return self._found[key]
+        found = self._find(phrase, memory.get("last_story", ""), story_of)
+        if len(self._found) > 4096:
+            self._found.clear()
+        self._found[key] = found
+        return found
+
+    def _find(self, phrase: str, last_story: str, story_of: Callable[[list[str]], str | None]) -> Entry | None:
+        words = [w[:-2] if w.endswith("'s") else w for w in _tokens(phrase)]
+        while words and words[0] in _DET:
+            words = words[1:]
+        if not words or len(words) > 9:
+            return None
+        cut = next((i for i, w in enumerate(words) if w in _POST and i > 0), len(words))
+        pre, post = words[:cut], words[cut:]
+        story = ""
+        if post and post[-1] in _STORY_WORDS:
+            # "in the kitten story": the story, and not a word describing the entity.
+            j = len(post) - 1
+            while j > 0 and post[j - 1] not in _DET and post[j - 1] not in _POST:
+                j -= 1
+            story = story_of(post[j:len(post) - 1]) or ""
+            if not story:
+                return None
+            post = post[:j]
+        head = self._spelt(pre[-1])
+        if head in _STOP or head in _STORY_WORDS:
+            return None
+        others = [w for w in pre[:-1] + post if w not in _STOP]
+        gender = self._gender(head)
+        scored: list[tuple[float, Entry]] = []
+        for f in self.features:
+            if story and f.entry.story != story:
+                continue
+            fit = max((self._fit(head, k) for k in f.kinds), default=0.0)
+            if fit == 0.0 and gender and f.person and f.entry.gender == gender:
+                fit = 0.5  # "the boy" for a grandson the story calls "he"
+            if fit == 0.0:
+                continue
+            score = 2 * fit
+            for w in others:
+                if self._similar(w, f.words) or _stem(w) in f.title:
+                    score += 1.0
+                elif w in pre:
+                    break  # a modifier not said of it ("the silver bell" is not the golden one)
+                elif self._opposed(w, f):
+                    score -= 1.0  # "the old woman" is not "a young woman" (a girl)
+                else:
+                    score -= 0.25
+            else:
+                scored.append((score, f.entry))
+        if not scored:
+            return None
+        scored.sort(key=lambda t: -t[0])
+        top = [e for s, e in scored if s == scored[0][0]]
+        if len(top) > 1 and last_story:
+            top = [e for e in top if e.story == last_story] or top
+        return top[0] if len(top) == 1 else None
+
+    def rewrite(self, text: str, lexicon: Lexicon, memory: Mapping[str, str],
+                story_of: Callable[[list[str]], str | None]) -> str:
+        """``text`` with a definite description replaced by the entity's label ("who is the
+        little cat?" -> "who is Milo the kitten?"), a name asked for as "who is LABEL"; ""
+        when nothing is described (or the phrase already names something the lexicon knows)."""
+        low = " ".join(text.lower().replace("\u2019", "'").split())
+        low = re.sub(r"[!.,]+$", "", low)
+        for frame in _NAME_FRAMES:
+            m = frame.match(low)
+            if m is not None:
+                np = m.group("np") + (m.groupdict().get("rest") or "")
+                named = [e for at, e in lexicon.mentions(np, kinds=("Character", "Place", "Object")) if at <= 1]
+                entry = named[0] if named else self.find(np, memory, story_of)
+                return f"who is {entry.label}" if entry is not None else ""
+        words = low.rstrip("?").split()
+        ask = low.endswith("?")
+        for i, w in enumerate(words):
+            if w not in ("the", "that", "this"):
+                continue
+            for j in range(min(len(words), i + 9), i + 1, -1):
+                span = " ".join(words[i:j])
+                if any(at <= 1 for at, _e in lexicon.mentions(span)):
+                    break  # a name the lexicon knows ("the owl", "the storm story"): as said
+                entry = self.find(span, memory, story_of)
+                if entry is not None:
+                    out = " ".join([*words[:i], entry.label, *words[j:]])
+                    return out + ("?" if ask else "")
+        return ""
+
+
+def descriptions_of(rows: Sequence[tuple[str, str, str, str]]) -> dict[str, str]:
+    """The lexicon's description rows (kind ``Description``: text, label) as label -> text."""
+    return {label: text for kind, text, label, _story in rows if kind == "Description"}
+
+
+__all__ = ["Describer", "descriptions_of"]

@@ -1,0 +1,89 @@
+"""describe.Describer: an entity named by a description, on a story that is not one of the
+built-in ones (its entries and descriptions written here), with the real WordNet."""
+
+from __future__ import annotations
+
+import pytest
+
+from narrob_agent.dialogue.describe import Describer
+from narrob_agent.dialogue.discourse import Lexicon
+
+TITLE = "The Fisherman and the Golden Fish"
+ROWS = [
+    ("Story", TITLE, "", ""),
+    ("Story", "The Baker of Linden", "", ""),
+    ("Character", "Old Ivan", TITLE, "m"),
+    ("Character", "Marta", TITLE, "f"),
+    ("Character", "the golden fish", TITLE, ""),
+    ("Character", "Lena", "The Baker of Linden", "f"),
+    ("Character", "the baker", "The Baker of Linden", "m"),
+    ("Place", "the hut by the sea", TITLE, ""),
+    ("Object", "the torn net", TITLE, ""),
+]
+DESCRIPTIONS = {
+    "Old Ivan": "A poor fisherman who lives with his wife in a hut by the sea.",
+    "Marta": "The fisherman's wife, never happy with what she has.",
+    "the golden fish": "A small magic fish that grants wishes when it is let go.",
+    "Lena": "The baker's daughter, who gets up before the sun.",
+    "the baker": "A tall, cheerful man who bakes bread for the whole town.",
+    "the hut by the sea": "A tiny wooden house on the shore.",
+    "the torn net": "Ivan's old net, full of holes.",
+}
+
+
+@pytest.fixture(scope="module")
+def describe():
+    from narrob_agent.errors import NarrobError
+    from narrob_agent.wordnet import wordnet
+
+    try:
+        wn = wordnet()
+    except NarrobError as exc:
+        pytest.skip(f"WordNet is not set up: {exc}")
+    lexicon = Lexicon(ROWS)
+    describer = Describer(lexicon.entries, DESCRIPTIONS, wn)
+    stories = {"fish": TITLE, "fisherman": TITLE, "baker": "The Baker of Linden", "linden": "The Baker of Linden"}
+
+    def story_of(words):
+        found = {stories[w] for w in words if w in stories}
+        return found.pop() if len(found) == 1 else None
+
+    def run(text, memory=None):
+        return describer.rewrite(text, lexicon, memory or {}, story_of)
+
+    return run
+
+
+@pytest.mark.parametrize("text, label", [
+    ("who is the little fish?", "the golden fish"),           # little ~ small, the head its label's
+    ("tell me about the fisherman's wife", "Marta"),         # a relation to another entity
+    ("who is the wife of the fisherman", "Marta"),
+    ("what is the name of the fisherman", "Old Ivan"),        # a name asked for
+    ("what is the bakers girl called", "Lena"),               # girl: a sense of daughter
+    ("who is the woman in the fish story", "Marta"),          # gender + the story named
+    ("where does the angler live", "Old Ivan"),               # a synonym of the kind
+    ("what did the man who bakes bread do", "the baker"),
+    ("tell me about the little house", "the hut by the sea"),  # house: its description's head
+    ("whats the fishermans name", "Old Ivan"),
+])
+def test_a_description_names_the_entity(describe, text, label):
+    assert label in describe(text)
+
+
+def test_a_name_question_becomes_who_is(describe):
+    assert describe("what is the name of the fisherman?") == "who is Old Ivan"
+
+
+@pytest.mark.parametrize("text", [
+    "who is the silver fish",    # a modifier not said of it
+    "who is the dog",            # nothing of that kind
+    "what is a fish",            # indefinite: the general word
+    "who is the old woman",      # "old" is said of neither woman
+    "tell me about the baker",   # a name the lexicon knows: left as said
+])
+def test_no_entity_or_a_name_already_known_is_left_alone(describe, text):
+    assert describe(text) == ""
+
+
+def test_a_misspelt_head_is_read_as_the_kind_one_edit_away(describe):
+    assert "Old Ivan" in describe("who is the fishermna")
