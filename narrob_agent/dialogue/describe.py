@@ -97,6 +97,9 @@ class Describer:
         self._fits: dict[tuple[str, str], float] = {}
         self._gender_of: dict[str, str] = {}
         self._found: dict[tuple[str, str], Entry | None] = {}
+        self._closures: dict[object, frozenset] = {}
+        self._ups: dict[str, frozenset] = {}
+        self._kinds: dict[str, tuple[frozenset, frozenset, frozenset, frozenset]] = {}
         entries = list(entries)
         titles = {e.label: frozenset(_stem(w) for w in _tokens(e.label) if w not in _STOP)
                   for e in entries if e.kind == "Story"}
@@ -122,6 +125,10 @@ class Describer:
             self.features.append(_Features(e, tuple(kinds), frozenset(words), titles.get(e.story, frozenset()),
                                            person))
         self._kind_words = {k for f in self.features for k in f.kinds}
+        for k in self._kind_words:  # WordNet read now, not on a user's turn
+            self._kind_senses(k)
+        for w in ("person", "female", "male"):
+            self._up(w)
 
     # -- WordNet, cached --------------------------------------------------------------------
     def _syn(self, word: str, pos: str = "") -> tuple:
@@ -168,12 +175,23 @@ class Describer:
                 head = tok
         return head
 
-    def _closure(self, synset) -> set:
-        return set(synset.closure(lambda s: s.hypernyms())) | {synset}
+    def _closure(self, synset) -> frozenset:
+        found = self._closures.get(synset)
+        if found is None:
+            found = self._closures[synset] = frozenset(synset.closure(lambda s: s.hypernyms())) | {synset}
+        return found
+
+    def _up(self, word: str) -> frozenset:
+        """The word's first two noun senses and everything they are a kind of."""
+        found = self._ups.get(word)
+        if found is None:
+            found = frozenset().union(*(self._closure(s) for s in self._syn(word, "n")[:2]))
+            self._ups[word] = found
+        return found
 
     def _is_person(self, word: str) -> bool:
         person = self._syn("person", "n")[:1]
-        return bool(person) and any(person[0] in self._closure(s) for s in self._syn(word, "n")[:2])
+        return bool(person) and person[0] in self._up(word)
 
     def _gender(self, word: str) -> str:
         """ "f" or "m" for a person word ("girl", "lady", "man", "boy"), else ""."""
@@ -191,9 +209,29 @@ class Describer:
             self._gender_of[word] = gender
         return self._gender_of[word]
 
+    def _kind_senses(self, kind: str) -> tuple[frozenset, frozenset, frozenset, frozenset]:
+        """A kind's WordNet look-ups, made when the describer is built: its senses, its first
+        two senses, what they are a kind of or their glosses say they are (synsets), and
+        their glosses' head words."""
+        found = self._kinds.get(kind)
+        if found is None:
+            senses = self._syn(kind, "n")
+            up: set = set()
+            heads: set[str] = set()
+            for s in senses[:2]:
+                # A kind of it (an owl is a bird), or what its gloss says it is (a kitten is
+                # "a young domestic cat"; a bell's "a push button at an outer door" is no door).
+                up |= self._closure(s)
+                gloss_head = self._head(s.definition())
+                if gloss_head:
+                    heads.add(_stem(gloss_head))
+                    up |= set(self._syn(gloss_head, "n")[:3])
+            found = self._kinds[kind] = (frozenset(senses), frozenset(senses[:2]), frozenset(up), frozenset(heads))
+        return found
+
     def _fit(self, head: str, kind: str) -> float:
         """How well the head noun said fits a kind of an entity: 1 the same sense, 0.8 a
-        kind of it or named in its gloss, 0 not."""
+        kind of it or what its gloss says it is, 0.6 the head a kind of it, 0 not."""
         key = (head, kind)
         if key in self._fits:
             return self._fits[key]
@@ -202,20 +240,13 @@ class Describer:
             score = 1.0
         else:
             said = set(self._syn(head, "n"))
-            senses = self._syn(kind, "n")
-            if said and said & set(senses):
+            senses, first, up, gloss_heads = self._kind_senses(kind)
+            if said and said & senses:
                 score = 1.0
-            elif said:
-                for s in senses[:2]:
-                    # A kind of it (an owl is a bird), or what its gloss says it is (a kitten
-                    # is "a young domestic cat"; "a push button at an outer door" is no door).
-                    gloss_head = self._head(s.definition())
-                    if said & self._closure(s) or gloss_head and (
-                            _stem(gloss_head) == _stem(head) or said & set(self._syn(gloss_head, "n")[:3])):
-                        score = 0.8
-                        break
-                if score == 0.0 and set(senses[:2]) & {x for h in self._syn(head, "n")[:2] for x in self._closure(h)}:
-                    score = 0.6  # the head is a kind of it ("the angler" for a fisherman)
+            elif said and (said & up or _stem(head) in gloss_heads):
+                score = 0.8
+            elif said and first & self._up(head):
+                score = 0.6  # the head is a kind of it ("the angler" for a fisherman)
         self._fits[key] = score
         return score
 
