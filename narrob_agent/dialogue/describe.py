@@ -66,6 +66,7 @@ class _Features:
     words: frozenset[str]     # every content word said of it (stems)
     title: frozenset[str]     # its story's title words (stems)
     person: bool              # one of its kinds is a person in WordNet
+    modifiers: frozenset[str]  # its label's other lower-case words ("golden" of "the golden bell")
 
 
 def _stem(word: str) -> str:
@@ -122,8 +123,9 @@ class Describer:
                 kinds.append(head)
             words = {_stem(w) for w in _tokens(f"{e.label} {description}") if w not in _STOP}
             person = any(self._is_person(k) for k in kinds)
+            modifiers = frozenset(w for w in re.findall(r"\b[a-z]+\b", e.label) if w not in _STOP and w not in kinds)
             self.features.append(_Features(e, tuple(kinds), frozenset(words), titles.get(e.story, frozenset()),
-                                           person))
+                                           person, modifiers))
         self._kind_words = {k for f in self.features for k in f.kinds}
         for k in self._kind_words:  # WordNet read now, not on a user's turn
             self._kind_senses(k)
@@ -255,10 +257,17 @@ class Describer:
         if _stem(word) in words:
             return True
         for s in self._syn(word)[:4]:
-            # An adjective's satellites too: "little" is "small", and "tiny" is like small.
-            for near in (s, *(s.similar_tos() if s.pos() in "as" else ())):
+            for lemma in s.lemma_names():
+                if _stem(lemma.lower()) in words:
+                    return True
+            # An adjective's satellites too ("tiny" is like small, so like "little"), when
+            # that is the satellite word's first sense ("old" is like hoary "grey", but
+            # grey is first a colour).
+            for near in (s.similar_tos() if s.pos() in "as" else ()):
                 for lemma in near.lemma_names():
-                    if _stem(lemma.lower()) in words:
+                    low = lemma.lower()
+                    if _stem(low) in words and self._syn(low, "s")[:1] + self._syn(low, "a")[:1] and (
+                            (self._syn(low, "a") or self._syn(low, "s"))[0] == near):
                         return True
         return False
 
@@ -299,7 +308,9 @@ class Describer:
         return found
 
     def _find(self, phrase: str, last_story: str, story_of: Callable[[list[str]], str | None]) -> Entry | None:
-        words = [w[:-2] if w.endswith("'s") else w for w in _tokens(phrase)]
+        tokens = _tokens(phrase)
+        owners = {w[:-2] for w in tokens if w.endswith("'s")}  # "the prince's father": not the prince
+        words = [w[:-2] if w.endswith("'s") else w for w in tokens]
         while words and words[0] in _DET:
             words = words[1:]
         if not words or len(words) > 9:
@@ -322,8 +333,11 @@ class Describer:
         others = [w for w in pre[:-1] + post if w not in _STOP]
         gender = self._gender(head)
         scored: list[tuple[float, Entry]] = []
+        said_of = {w for w in others if any(_stem(w) in g.words for g in self.features)}
         for f in self.features:
             if story and f.entry.story != story:
+                continue
+            if owners & set(f.kinds) or owners & set(_tokens(f.entry.label)):
                 continue
             fit = max((self._fit(head, k) for k in f.kinds), default=0.0)
             if fit == 0.0 and gender and f.person and f.entry.gender == gender:
@@ -334,8 +348,10 @@ class Describer:
             for w in others:
                 if self._similar(w, f.words) or _stem(w) in f.title:
                     score += 1.0
-                elif w in pre:
-                    break  # a modifier not said of it ("the silver bell" is not the golden one)
+                elif w in pre and (w in said_of or f.modifiers - set(pre)):
+                    # A modifier said of another entity and not of this one, or in place of
+                    # its label's own ("the silver bell" is not the golden one).
+                    break
                 elif self._opposed(w, f):
                     score -= 1.0  # "the old woman" is not "a young woman" (a girl)
                 else:
@@ -361,7 +377,8 @@ class Describer:
             m = frame.match(low)
             if m is not None:
                 np = m.group("np") + (m.groupdict().get("rest") or "")
-                named = [e for at, e in lexicon.mentions(np, kinds=("Character", "Place", "Object")) if at <= 1]
+                named = [e for at, e in lexicon.mentions(np, kinds=("Character", "Place", "Object"))
+                         if at <= 1 and "'s " not in np]
                 entry = named[0] if named else self.find(np, memory, story_of)
                 return f"who is {entry.label}" if entry is not None else ""
         words = low.rstrip("?").split()
@@ -371,7 +388,7 @@ class Describer:
                 continue
             for j in range(min(len(words), i + 9), i + 1, -1):
                 span = " ".join(words[i:j])
-                if any(at <= 1 for at, _e in lexicon.mentions(span)):
+                if any(at <= 1 for at, _e in lexicon.mentions(span)) and not words[i + 1].endswith("'s"):
                     break  # a name the lexicon knows ("the owl", "the storm story"): as said
                 entry = self.find(span, memory, story_of)
                 if entry is not None:
