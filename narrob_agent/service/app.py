@@ -15,7 +15,6 @@ and the stop button stops the session that pressed it.
 from __future__ import annotations
 
 import asyncio
-import gc
 import json
 import logging
 import threading
@@ -34,7 +33,7 @@ from narrob_agent import __version__
 from narrob_agent.errors import NarrobError
 from narrob_agent.service.config import ServiceConfig
 from narrob_agent.service.guard import COOKIE, Guard, presented_token
-from narrob_agent.service.sessions import LimitError, TurnRunner
+from narrob_agent.service.sessions import LimitError, TurnRunner, settle_heap
 from narrob_agent.service.streaming import EventHub, FrameStreamer, Outbox
 
 log = logging.getLogger(__name__)
@@ -92,15 +91,6 @@ def _gesture_json(info) -> dict:
             "duration_s": info.duration_s, "frame_count": info.frame_count}
 
 
-def _settle_heap() -> None:
-    """Take what is built by now (the knowledge base, the spelling dictionary, the kernel's
-    pattern trees: objects that live as long as the process) out of the garbage collector's
-    full passes. A full pass over them takes 0.1-0.2 s, long enough to hold up every turn in
-    flight; after this it looks only at what was made since."""
-    gc.collect()
-    gc.freeze()
-
-
 def create_app(agent, config: ServiceConfig | None = None) -> FastAPI:
     """The service app over ``agent`` (an :class:`~narrob_agent.agent.Agent`).
 
@@ -116,7 +106,7 @@ def create_app(agent, config: ServiceConfig | None = None) -> FastAPI:
     @asynccontextmanager
     async def lifespan(app: FastAPI):
         loop = asyncio.get_running_loop()
-        _settle_heap()
+        settle_heap()
         parts["runner"] = TurnRunner(agent, config)
         parts["hub"] = hub = EventHub(loop)
         parts["events"] = hub.attach(agent)

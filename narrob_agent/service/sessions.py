@@ -18,6 +18,7 @@ served). A token bucket per session bounds how fast one client may send turns.
 from __future__ import annotations
 
 import asyncio
+import gc
 import logging
 import time
 from collections import OrderedDict
@@ -36,6 +37,15 @@ log = logging.getLogger(__name__)
 RETRY_S = (0.0002, 0.0005, 0.001, 0.002)
 #: An answer on the event loop slower than this (s) is logged: it held up every session.
 SLOW_ANSWER_S = 0.05
+
+
+def settle_heap() -> None:
+    """Take what is built by now (the knowledge base, the spelling dictionary, the kernel's
+    pattern trees, WordNet: objects that live as long as the process) out of the garbage
+    collector's full passes. A full pass over them takes 0.1-0.2 s, long enough to hold up
+    every turn in flight; after this it looks only at what was made since."""
+    gc.collect()
+    gc.freeze()
 
 
 class LimitError(NarrobError):
@@ -88,6 +98,7 @@ class TurnRunner:
         except Exception:  # noqa: BLE001 - turns still run, all of them in the pool
             log.warning("the agent could not be prepared; every turn runs in the pool", exc_info=True)
             return
+        settle_heap()  # WordNet and the profiles, loaded after the service's start, too
         self.answers_on_loop = True
 
     def session(self, session_id: str) -> tuple[asyncio.Lock, _Bucket]:
