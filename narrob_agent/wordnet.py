@@ -13,6 +13,7 @@ import os
 import threading
 import shutil
 import subprocess
+import warnings
 from pathlib import Path
 
 from narrob_agent.errors import NarrobError
@@ -153,9 +154,21 @@ def wordnet():
         nltk.data.path.insert(0, path)
     if not is_installed():
         raise NarrobError("WordNet is not set up: run `narrob setup` (or `make test`) first")
-    from nltk.corpus import wordnet as wn
+    from nltk.corpus.reader.wordnet import WordNetCorpusReader
 
-    wn.ensure_loaded()
+    class WordNet30(WordNetCorpusReader):
+        """NLTK's reader, without mapping WordNet 3.0's senses onto WordNet 3.0: NLTK reads
+        index.sense twice for that identity (for its multilingual data, which we do not use),
+        more than half of the reader's 3 s start."""
+
+        def map_wn(self, version="wordnet"):
+            if version == "wordnet" and self.get_version() == "3.0":
+                return None
+            return super().map_wn(version)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # "multilingual functions are not available": not used
+        wn = WordNet30(str(wordnet_dir()), None)
     _serialise_file_reads(wn)
     return wn
 
