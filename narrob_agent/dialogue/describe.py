@@ -48,6 +48,9 @@ _STOP = frozenset("the a an this that these those of in on at to for with from b
                   "who which whose what where when why how it its his her their there very one story tale "
                   "stories tales book do does did has have had not".split())
 _STORY_WORDS = frozenset(["story", "tale", "one"])
+#: What a phrase already names when the lexicon finds it (a gesture's label, "small", is no
+#: name inside "the small cat").
+_NAMED = ("Story", "Character", "Place", "Object")
 #: Questions whose noun phrase is looked up, and where it starts.
 _NAME_FRAMES = (
     re.compile(r"^(?:what|whats|what's) (?:is |was )?the name of (?P<np>.+?)\??$"),
@@ -244,7 +247,7 @@ class Describer:
             said = set(self._syn(head, "n"))
             senses, first, up, gloss_heads = self._kind_senses(kind)
             if said and said & senses:
-                score = 1.0
+                score = 0.95  # a synonym: the word itself (1) wins a tie ("the king", not the queen)
             elif said and (said & up or _stem(head) in gloss_heads):
                 score = 0.8
             elif said and first & self._up(head):
@@ -377,7 +380,7 @@ class Describer:
             m = frame.match(low)
             if m is not None:
                 np = m.group("np") + (m.groupdict().get("rest") or "")
-                named = [e for at, e in lexicon.mentions(np, kinds=("Character", "Place", "Object"))
+                named = [e for at, e in lexicon.mentions(np, kinds=_NAMED[1:])
                          if at <= 1 and "'s " not in np]
                 entry = named[0] if named else self.find(np, memory, story_of)
                 return f"who is {entry.label}" if entry is not None else ""
@@ -388,7 +391,7 @@ class Describer:
                 continue
             for j in range(min(len(words), i + 9), i + 1, -1):
                 span = " ".join(words[i:j])
-                if any(at <= 1 for at, _e in lexicon.mentions(span)) and not words[i + 1].endswith("'s"):
+                if any(at <= 1 for at, _e in lexicon.mentions(span, kinds=_NAMED)) and not words[i + 1].endswith("'s"):
                     break  # a name the lexicon knows ("the owl", "the storm story"): as said
                 entry = self.find(span, memory, story_of)
                 if entry is not None:
