@@ -114,7 +114,9 @@ def report(rows) -> str:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--split", default="dev", choices=("dev", "test", "all"))
+    # second_a / second_b: 48 phrasings of the second role-play's kinds (descriptions,
+    # learner grammar, "and the X one?"), written before that work; b was kept unseen.
+    parser.add_argument("--split", default="dev", choices=("dev", "test", "all", "second_a", "second_b"))
     parser.add_argument("--failures", action="store_true", help="list the turns that failed")
     args = parser.parse_args(argv)
     rows = evaluate(read_corpus(args.split))
