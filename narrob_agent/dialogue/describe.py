@@ -23,7 +23,8 @@ The best entity wins when it is alone at the top (else the story talked about la
 the tie, else nothing). :meth:`Describer.rewrite` replaces the description in a sentence by
 the entity's label, so the S-AIML's own questions ("who is X", "what did X do", "tell me
 about X") answer it; "what is the name of X" and "what is X called" become "who is X".
-WordNet is read when the describer is built (never during a turn); its look-ups are cached.
+WordNet is read when the describer is built (when first needed, or when the engine is
+prepared: a service's turns never wait for it); its look-ups are cached.
 """
 
 from __future__ import annotations

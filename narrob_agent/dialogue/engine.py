@@ -228,7 +228,8 @@ class DialogueEngine:
         prepare = getattr(self.query, "prepare", None)
         if prepare is not None:
             prepare()
-        self.understanding.readings("helo, what is a castle?", {})  # its caches and dictionaries
+        self.understanding.prepare()
+        self.understanding.readings("helo, what is the castle?", {})  # its caches and dictionaries
 
     def report(self, session_id: str, outcome: str, predicates: Mapping[str, object] | None = None
                ) -> TurnResult:

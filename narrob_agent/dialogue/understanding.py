@@ -21,7 +21,8 @@ from __future__ import annotations
 
 import logging
 import re
-from collections.abc import Iterable, Mapping, Sequence
+import threading
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 
 from narrob_agent.dialogue import names as _names
@@ -33,6 +34,9 @@ from narrob_agent.dialogue.rephrase import Rephraser, load_wordnet
 
 log = logging.getLogger(__name__)
 
+#: A definite description starts so (the only phrases describe.py looks at).
+_DEFINITE = re.compile(r"\b(?:the|that|this)\b", re.IGNORECASE)
+
 #: The states where "it is Emma" or a bare "oliver" answers "what is your name?".
 NAME_STATES = frozenset({"greeting", "asking_name"})
 
@@ -42,9 +46,26 @@ class Understanding:
 
     def __init__(self, normaliser: Normaliser, discourse: Discourse | None = None,
                  intents: IntentMatcher | None = None, rephraser: Rephraser | None = None,
-                 describer: Describer | None = None):
+                 describer: Describer | None = None,
+                 describe: Callable[[], Describer | None] | None = None):
         self.normaliser, self.discourse, self.intents = normaliser, discourse, intents
-        self.rephraser, self.describer = rephraser, describer
+        self.rephraser, self._describer = rephraser, describer
+        # Builds the describer when first needed (it reads WordNet: 2 s), or at prepare().
+        self._describe = describe
+        self._describe_lock = threading.Lock()
+
+    @property
+    def describer(self) -> Describer | None:
+        if self._describe is not None:
+            with self._describe_lock:
+                if self._describe is not None:
+                    self._describer, self._describe = self._describe(), None
+        return self._describer
+
+    def prepare(self) -> None:
+        """Build what is built on first use (the describer and its WordNet look-ups), so that
+        no turn waits for it (the service's answers run on its event loop)."""
+        _ = self.describer
 
     @classmethod
     def build(cls, vocabulary: Iterable[str], lexicon: Iterable[tuple[str, str, str, str]] = (),
@@ -57,17 +78,19 @@ class Understanding:
         matcher = None
         if intents_file is not None and Path(intents_file).is_file():
             matcher = IntentMatcher(read_intents(intents_file))
-        describer = None
+        describe = None
         if discourse is not None and described:
-            # WordNet now, when the engine is built: never on a user's turn.
-            try:
-                wn = load_wordnet()
-            except Exception as exc:  # noqa: BLE001 - no WordNet: descriptions by their own words only
-                log.warning("no WordNet for descriptions: %s", exc)
-                wn = None
-            describer = Describer(discourse.lexicon.entries, described, wn)
+            entries = discourse.lexicon.entries
+
+            def describe() -> Describer:
+                try:
+                    wn = load_wordnet()
+                except Exception as exc:  # noqa: BLE001 - no WordNet: descriptions by their own words only
+                    log.warning("no WordNet for descriptions: %s", exc)
+                    wn = None
+                return Describer(entries, described, wn)
         rephraser = Rephraser(discourse.lexicon) if discourse else None
-        return cls(normaliser, discourse, matcher, rephraser, describer)
+        return cls(normaliser, discourse, matcher, rephraser, describe=describe)
 
     def readings(self, text: str, memory: Mapping[str, str], state: str = "global") -> list[str]:
         """The readings of one sentence to try, in order, without repeats: a learner's
@@ -96,11 +119,12 @@ class Understanding:
         for r in rephrased:
             if r.first:
                 add(r.text)
-        if self.describer is not None and d is not None and self.rephraser is not None:
+        describer = self.describer if _DEFINITE.search(f"{light} {corrected}") else None
+        if describer is not None and d is not None and self.rephraser is not None:
             # "who is the little cat?" -> "who is Milo the kitten?" (describe.py), before
             # the sentence as said, whose "the little cat" a dictionary would answer.
             for said in dict.fromkeys((light, corrected)):
-                described = self.describer.rewrite(said, d.lexicon, memory, self.rephraser.story)
+                described = describer.rewrite(said, d.lexicon, memory, self.rephraser.story)
                 if described:
                     add(described)
                     break
