@@ -308,6 +308,10 @@ class Agent:
         replies, done, state = self._answer(session_id, [result])
         return AgentTurn(tuple(replies), tuple(done), state)
 
+    def open_session(self, session_id: str) -> None:
+        """Read the session's log now, so that :meth:`begin` with ``wait=False`` can answer."""
+        self.engine.open_session(session_id)
+
     def prepare(self) -> None:
         """Load what answering loads on first use (WordNet, the stories' profiles): seconds,
         once, so that no user's turn waits for it."""

@@ -171,12 +171,19 @@ class DialogueEngine:
         check_session_id(session_id)
         events = self._logs.get(session_id)
         if events is None:
+            if not wait:  # reading a long log (up to MAX_EVENTS lines) is waiting too
+                raise Busy(f"session {session_id}: its log is not read yet", retry=False)
             events = self.store.load(session_id)  # disk I/O: not under the kernel lock
             state = replay(events)
             with _holding(self.kernel.lock, wait, "the dialogue"):
                 self.kernel.install_session(session_id, state.predicates, state.inputs, state.replies)
             self._logs[session_id] = events
         return events
+
+    def open_session(self, session_id: str) -> None:
+        """Read the session's log now (a turn with ``wait=False`` does not read it)."""
+        with self._lock(session_id), self.store.hold(session_id):
+            self._session(session_id)
 
     def state(self, session_id: str) -> str:
         with self._lock(session_id):
@@ -215,8 +222,9 @@ class DialogueEngine:
         """Answer one user turn.
 
         ``wait=False``: raise :class:`Busy` at once, before anything changes, when another
-        thread is in this session or in the dialogue (or another process in its log),
-        instead of waiting; an event loop answers turns this way.
+        thread is in this session or in the dialogue (or another process in its log), or
+        the session's log has not been read in this process yet, instead of waiting; an
+        event loop answers turns this way.
         """
         text = clean_text(text)
         return self._run(session_id, "input", text, UserSaid(text),

@@ -443,8 +443,14 @@ OPEN_SESSIONS = 64
 
 
 class Busy(NarrobError):
-    """A session's log, or the dialogue, is in use by another thread or process, and the
-    caller asked not to wait (``wait=False``)."""
+    """A session's log, or the dialogue, is in use by another thread or process, or the
+    session's log is not read yet, and the caller asked not to wait (``wait=False``).
+    ``retry``: whether trying again in a moment may succeed (a lock), or the caller had
+    better wait for it elsewhere (a log to read)."""
+
+    def __init__(self, message: str, retry: bool = True):
+        super().__init__(message)
+        self.retry = retry
 
 
 class _Open:

@@ -10,7 +10,8 @@ shared pool of threads, so one session's slow turn does not hold up another's, a
 that moves nothing never changes threads (each hand-over between threads cost about a
 millisecond on a busy 2-core machine). Until the agent has loaded what answering loads on
 first use (WordNet takes seconds: :meth:`Agent.prepare`, run in the pool at start), and
-for an agent without the two halves, whole turns go to the pool. Within a session the turns
+for an agent without the two halves, whole turns go to the pool. A session's log is read
+(its first turn in this process) on threads of its own before its answer. Within a session the turns
 keep their order (an asyncio lock per session; asyncio's locks are first come, first
 served). A token bucket per session bounds how fast one client may send turns.
 """
@@ -88,8 +89,11 @@ class TurnRunner:
         self.pool = ThreadPoolExecutor(config.workers, thread_name_prefix="narrob-turn")
         # Sessions seen, least recently used first: their locks and buckets.
         self._sessions: OrderedDict[str, tuple[asyncio.Lock, _Bucket]] = OrderedDict()
+        # A session's log is read (its first turn here) on threads of their own, so a new
+        # session is not held up by the robot's motions on the turn threads.
+        self.readers = ThreadPoolExecutor(2, thread_name_prefix="narrob-read")
         self.answers_on_loop = False  # True once the agent is prepared (see the module)
-        if all(hasattr(agent, name) for name in ("begin", "finish", "prepare")):
+        if all(hasattr(agent, name) for name in ("begin", "finish", "prepare", "open_session")):
             self.pool.submit(self._prepare)
 
     def _prepare(self) -> None:
@@ -174,7 +178,11 @@ class TurnRunner:
                 if took > SLOW_ANSWER_S:  # every session waited for it: something loaded late
                     log.warning("an answer took %.0f ms on the event loop (%r)", took * 1000, text[:60])
                 return result
-            except Busy:
+            except Busy as exc:
+                if not exc.retry:  # the session's first turn here: its log is read first
+                    await asyncio.get_running_loop().run_in_executor(self.readers, self.agent.open_session,
+                                                                     session_id)
+                    continue
                 if pause is None:
                     return None
                 await asyncio.sleep(pause)
@@ -186,3 +194,4 @@ class TurnRunner:
 
     def close(self) -> None:
         self.pool.shutdown(wait=False, cancel_futures=True)
+        self.readers.shutdown(wait=False, cancel_futures=True)

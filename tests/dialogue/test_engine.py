@@ -238,7 +238,10 @@ def test_a_turn_that_must_not_wait_is_busy_and_changes_nothing(tmp_path):
     from narrob_agent.dialogue.events import Busy
 
     e = _engine(store=SessionStore(tmp_path))
-    assert e.turn("s", "colour question", wait=False).reply.startswith("Hello.")
+    with pytest.raises(Busy) as not_read:  # a session's log is read by a turn that may wait
+        e.turn("s", "colour question", wait=False)
+    assert not not_read.value.retry and not (tmp_path / "s.jsonl").exists()
+    assert e.turn("s", "colour question").reply.startswith("Hello.")
     before = (tmp_path / "s.jsonl").read_bytes()
     held, release = threading.Event(), threading.Event()
 
