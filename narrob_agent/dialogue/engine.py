@@ -17,7 +17,8 @@ The kernel's lock is held only while sentences are answered; reading and writing
 session's log happens under that session's own lock (and its log's, against other
 processes), so 50 sessions do not wait for each other's disk writes. ``turn(...,
 wait=False)`` never waits for any of these locks: it raises ``Busy`` before anything
-changes, so an event loop can answer a turn itself while nobody else is in the dialogue. The caller carries actions out and reports outcomes back with
+changes, so an event loop can answer a turn itself while nobody else is in the dialogue.
+The caller carries actions out and reports outcomes back with
 :meth:`DialogueEngine.report`, which runs the matching ``<event>`` category.
 
 A failure inside a tag handler (a query that raises, a bug) never escapes a turn: it is
@@ -175,14 +176,14 @@ class DialogueEngine:
                 raise Busy(f"session {session_id}: its log is not read yet", retry=False)
             events = self.store.load(session_id)  # disk I/O: not under the kernel lock
             state = replay(events)
-            with _holding(self.kernel.lock, wait, "the dialogue"):
+            with self.kernel.lock:
                 self.kernel.install_session(session_id, state.predicates, state.inputs, state.replies)
             self._logs[session_id] = events
         return events
 
     def open_session(self, session_id: str) -> None:
         """Read the session's log now (a turn with ``wait=False`` does not read it)."""
-        with self._lock(session_id), self.store.hold(session_id):
+        with self._lock(session_id):
             self._session(session_id)
 
     def state(self, session_id: str) -> str:

@@ -11,9 +11,9 @@ that moves nothing never changes threads (each hand-over between threads cost ab
 millisecond on a busy 2-core machine). Until the agent has loaded what answering loads on
 first use (WordNet takes seconds: :meth:`Agent.prepare`, run in the pool at start), and
 for an agent without the two halves, whole turns go to the pool. A session's log is read
-(its first turn in this process) on threads of its own before its answer. Within a session the turns
-keep their order (an asyncio lock per session; asyncio's locks are first come, first
-served). A token bucket per session bounds how fast one client may send turns.
+(its first turn in this process) on threads of its own before its answer. Within a session
+the turns keep their order (an asyncio lock per session; asyncio's locks are first come,
+first served). A token bucket per session bounds how fast one client may send turns.
 """
 
 from __future__ import annotations
