@@ -6,7 +6,7 @@
    second each, flat out, and on the wall clock (the default ``narrob serve``). Two of the six turns ("hello", "how are you?") express a mood, which aims the
    robot's head: their p99 is given apart from the turns that move nothing. The server runs in
    its own process (``narrob serve --fast``, the simulated robot loaded), the clients in this
-   one; the server's CPU time per turn is read from /proc (other work on the machine delays
+   one (on uvloop); the server's CPU time per turn is read from /proc (other work on the machine delays
    turns but barely changes it). The same turns' CPU time inside ``Agent.handle`` is measured
    in this process too.
 2. ``annotate_batch`` over the shared tales on a local Dask cluster of 2 workers against 2 local
@@ -98,6 +98,15 @@ async def client(url: str, k: int, turns: int, pace_s: float, out: list[tuple[fl
             await asyncio.sleep(max(0.0, pace_s - (time.perf_counter() - t0)))
 
 
+def run_clients(coro):
+    """Run the clients on uvloop, as the server runs: the clients are the instrument, and on
+    asyncio's own loop their share of these 2 processors (0.4-0.5 ms a turn) was enough to
+    widen the tail they measure."""
+    import uvloop
+
+    return uvloop.run(coro)
+
+
 async def load(url: str, clients: int, turns: int, pace_s: float, pid: int | None = None,
                in_step: bool = False) -> dict:
     latencies: list[tuple[float, bool]] = []
@@ -131,10 +140,10 @@ def bench_turns(clients: int, turns: int) -> list[list]:
         with tempfile.TemporaryDirectory() as tmp:
             proc, url = start_server(Path(tmp), turn_rate=1000.0, realtime=realtime)
             try:
-                asyncio.run(load(url, 2, 5, 0.0))  # warm-up
+                run_clients(load(url, 2, 5, 0.0))  # warm-up
                 for label, pace, count, in_step in runs:
                     load_avg = os.getloadavg()[0]
-                    r = asyncio.run(load(url, clients, count or turns, pace, proc.pid, in_step))
+                    r = run_clients(load(url, clients, count or turns, pace, proc.pid, in_step))
                     rows.append([label, clients, r["turns"], r["errors"], f"{r['rate']:.0f}", f"{r['p50']:.2f}",
                                  f"{r['p99']:.2f}", f"{r['still_p99']:.2f}", f"{r['max']:.1f}",
                                  f"{r['agent_p50']:.2f}", f"{r['agent_p99']:.2f}", f"{r['server_cpu_ms']:.2f}",

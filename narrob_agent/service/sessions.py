@@ -14,6 +14,15 @@ for an agent without the two halves, whole turns go to the pool. A session's log
 (its first turn in this process) on threads of its own before its answer. Within a session
 the turns keep their order (an asyncio lock per session; asyncio's locks are first come,
 first served). A token bucket per session bounds how fast one client may send turns.
+
+The turn threads run at a lower CPU priority than the event loop (Linux: ``MOTION_NICE``
+steps of nice, inherited by the threads they start, such as a story's). On the fast clock
+a mood's head motion is a millisecond of physics at once; at normal priority the kernel's
+scheduler let it run out its time slice while the event loop, woken by another session's
+question, waited behind it (on 2 cores, with the clients beside it, that was most of the
+p99 of turns that move nothing). A nice value, rather than the idle class, keeps the
+motions' share bounded when other programs fill the processors: a turn thread holding the
+interpreter lock or the robot is never starved for long.
 """
 
 from __future__ import annotations
@@ -21,6 +30,9 @@ from __future__ import annotations
 import asyncio
 import gc
 import logging
+import os
+import sys
+import threading
 import time
 from collections import OrderedDict
 from concurrent.futures import ThreadPoolExecutor
@@ -38,6 +50,21 @@ log = logging.getLogger(__name__)
 RETRY_S = (0.0002, 0.0005, 0.001, 0.002)
 #: An answer on the event loop slower than this (s) is logged: it held up every session.
 SLOW_ANSWER_S = 0.05
+#: How many steps of nice the turn threads (the robot's motions) sit below the event loop.
+MOTION_NICE = 10
+
+
+def lower_priority(steps: int | None = None) -> None:
+    """Lower the calling thread's CPU priority by ``steps`` of nice (Linux, where nice is
+    per thread; elsewhere nothing). Only ever lowered: raising it again needs privileges."""
+    if not sys.platform.startswith("linux"):
+        return
+    steps = MOTION_NICE if steps is None else steps
+    tid = threading.get_native_id()
+    try:
+        os.setpriority(os.PRIO_PROCESS, tid, min(19, os.getpriority(os.PRIO_PROCESS, tid) + steps))
+    except OSError as exc:  # a sandbox that forbids it: the turns still run, at equal priority
+        log.debug("the turn threads keep the event loop's priority: %s", exc)
 
 
 def settle_heap() -> None:
@@ -86,7 +113,7 @@ class TurnRunner:
 
     def __init__(self, agent, config: ServiceConfig):
         self.agent, self.config = agent, config
-        self.pool = ThreadPoolExecutor(config.workers, thread_name_prefix="narrob-turn")
+        self.pool = ThreadPoolExecutor(config.workers, thread_name_prefix="narrob-turn", initializer=lower_priority)
         # Sessions seen, least recently used first: their locks and buckets.
         self._sessions: OrderedDict[str, tuple[asyncio.Lock, _Bucket]] = OrderedDict()
         # A session's log is read (its first turn here) on threads of their own, so a new

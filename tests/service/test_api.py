@@ -4,6 +4,7 @@ knowledge base, annotation, and the WebSocket carrying turns, events and the rob
 from __future__ import annotations
 
 import io
+import sys
 import json
 import threading
 import time
@@ -243,3 +244,33 @@ def test_a_question_is_answered_while_every_turn_thread_moves_the_robot(live_age
     assert gesture["s"] > 1.0, gesture  # the gesture took its time on the wall clock...
     assert answer["replies"][0].startswith("I know these stories")
     assert asked_s < gesture["s"] - 0.6, (asked_s, gesture["s"])  # ...and the question did not wait for it
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="nice is per thread on Linux only")
+def test_the_robots_motions_run_below_the_answers_cpu_priority():
+    """The turn threads (the robot's motions, and the threads they start, such as a story's)
+    sit MOTION_NICE steps of nice below the event loop that answers; the loop keeps its own."""
+    import os
+
+    from narrob_agent.service import ServiceConfig
+    from narrob_agent.service.sessions import MOTION_NICE, TurnRunner
+
+    def nice() -> int:
+        return os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+
+    def nice_of_a_started_thread() -> int:
+        got: list[int] = []
+        thread = threading.Thread(target=lambda: got.append(nice()))
+        thread.start()
+        thread.join()
+        return got[0]
+
+    loop_nice = nice()
+    runner = TurnRunner(object(), ServiceConfig(port=0, workers=2))
+    try:
+        in_pool = runner.pool.submit(nice).result(10)
+        started = runner.pool.submit(nice_of_a_started_thread).result(10)
+    finally:
+        runner.close()
+    assert in_pool == started == min(19, loop_nice + MOTION_NICE)
+    assert nice() == loop_nice
