@@ -32,7 +32,8 @@ class ServiceConfig:
         turn_rate, turn_burst: a session may send ``turn_burst`` turns at once, then
             ``turn_rate`` turns a second (a token bucket).
         max_sessions: most sessions alive at once (each keeps dialogue state in memory).
-        workers: threads that run turns (a slow turn holds one; the others go on).
+        workers: threads that run whole turns, and as many that carry out turns' actions (a
+            slow turn holds one; the others go on).
         frame_fps, frame_size: the robot picture streamed to watchers.
     """
 

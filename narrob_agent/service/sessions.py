@@ -15,8 +15,9 @@ for an agent without the two halves, whole turns go to the pool. A session's log
 the turns keep their order (an asyncio lock per session; asyncio's locks are first come,
 first served). A token bucket per session bounds how fast one client may send turns.
 
-The turn threads run at a lower CPU priority than the event loop (Linux: ``MOTION_NICE``
-steps of nice, inherited by the threads they start, such as a story's). On the fast clock
+The threads that carry out answered turns' actions run at a lower CPU priority than the
+event loop (Linux: ``MOTION_NICE`` steps of nice, inherited by the threads they start, such
+as a story's); whole turns and a stop run on a pool at the loop's priority. On the fast clock
 a mood's head motion is a millisecond of physics at once; at normal priority the kernel's
 scheduler let it run out its time slice while the event loop, woken by another session's
 question, waited behind it (on 2 cores, with the clients beside it, that was most of the
@@ -50,7 +51,7 @@ log = logging.getLogger(__name__)
 RETRY_S = (0.0002, 0.0005, 0.001, 0.002)
 #: An answer on the event loop slower than this (s) is logged: it held up every session.
 SLOW_ANSWER_S = 0.05
-#: How many steps of nice the turn threads (the robot's motions) sit below the event loop.
+#: How many steps of nice the motion threads (turns' actions) sit below the event loop.
 MOTION_NICE = 10
 
 
@@ -63,8 +64,8 @@ def lower_priority(steps: int | None = None) -> None:
     tid = threading.get_native_id()
     try:
         os.setpriority(os.PRIO_PROCESS, tid, min(19, os.getpriority(os.PRIO_PROCESS, tid) + steps))
-    except OSError as exc:  # a sandbox that forbids it: the turns still run, at equal priority
-        log.debug("the turn threads keep the event loop's priority: %s", exc)
+    except OSError as exc:  # a sandbox that forbids it: the motions still run, at equal priority
+        log.debug("the motion threads keep the event loop's priority: %s", exc)
 
 
 def settle_heap() -> None:
@@ -113,7 +114,12 @@ class TurnRunner:
 
     def __init__(self, agent, config: ServiceConfig):
         self.agent, self.config = agent, config
-        self.pool = ThreadPoolExecutor(config.workers, thread_name_prefix="narrob-turn", initializer=lower_priority)
+        # Whole turns (before the agent is prepared, or when the dialogue stayed busy) and
+        # blocking calls (a stop, a knowledge-base read) at the loop's priority; the actions of
+        # answered turns, the robot's motions, on threads below it.
+        self.pool = ThreadPoolExecutor(config.workers, thread_name_prefix="narrob-turn")
+        self.motions = ThreadPoolExecutor(config.workers, thread_name_prefix="narrob-motion",
+                                          initializer=lower_priority)
         # Sessions seen, least recently used first: their locks and buckets.
         self._sessions: OrderedDict[str, tuple[asyncio.Lock, _Bucket]] = OrderedDict()
         # A session's log is read (its first turn here) on threads of their own, so a new
@@ -187,7 +193,7 @@ class TurnRunner:
             if result is None:
                 turn = await loop.run_in_executor(self.pool, self.agent.handle, session_id, text)
             elif result.actions:
-                turn = await loop.run_in_executor(self.pool, self.agent.finish, session_id, result)
+                turn = await loop.run_in_executor(self.motions, self.agent.finish, session_id, result)
             else:
                 turn = self.agent.finish(session_id, result)  # nothing to carry out
             seconds = time.perf_counter() - t0
@@ -221,4 +227,5 @@ class TurnRunner:
 
     def close(self) -> None:
         self.pool.shutdown(wait=False, cancel_futures=True)
+        self.motions.shutdown(wait=False, cancel_futures=True)
         self.readers.shutdown(wait=False, cancel_futures=True)

@@ -248,8 +248,9 @@ def test_a_question_is_answered_while_every_turn_thread_moves_the_robot(live_age
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="nice is per thread on Linux only")
 def test_the_robots_motions_run_below_the_answers_cpu_priority():
-    """The turn threads (the robot's motions, and the threads they start, such as a story's)
-    sit MOTION_NICE steps of nice below the event loop that answers; the loop keeps its own."""
+    """The threads that carry out turns' actions (the robot's motions, and the threads they
+    start, such as a story's) sit MOTION_NICE steps of nice below the event loop that answers;
+    the loop, and the pool for whole turns and stops, keep their own."""
     import os
 
     from narrob_agent.service import ServiceConfig
@@ -268,9 +269,10 @@ def test_the_robots_motions_run_below_the_answers_cpu_priority():
     loop_nice = nice()
     runner = TurnRunner(object(), ServiceConfig(port=0, workers=2))
     try:
-        in_pool = runner.pool.submit(nice).result(10)
-        started = runner.pool.submit(nice_of_a_started_thread).result(10)
+        moving = runner.motions.submit(nice).result(10)
+        started = runner.motions.submit(nice_of_a_started_thread).result(10)
+        whole = runner.pool.submit(nice).result(10)
     finally:
         runner.close()
-    assert in_pool == started == min(19, loop_nice + MOTION_NICE)
-    assert nice() == loop_nice
+    assert moving == started == min(19, loop_nice + MOTION_NICE)
+    assert whole == nice() == loop_nice
