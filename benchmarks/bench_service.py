@@ -216,7 +216,7 @@ def main() -> None:
     rows = bench_turns(args.clients, args.turns)
     cpu_rows = bench_agent_cpu(args.clients, args.turns)
     body = [f"`narrob serve --fast` in its own process (the simulated robot loaded; the last run: `narrob serve`, "
-            f"on the wall clock, the default), {args.clients} WebSocket clients in one asyncio process on loopback, "
+            f"on the wall clock, the default), {args.clients} WebSocket clients in one asyncio process (on uvloop) on loopback, "
             f"{args.turns} turns each (20 at the chat-like pace) of {', '.join(repr(t) for t in TURNS)}; latency "
             "is the client's, send to reply. Each client sends a turn every 0.2 s (1 s chat-like) after its "
             "answer, at its own phase (seeded; independent users), except 'in step': ten phases, five clients "
