@@ -237,8 +237,9 @@ def main() -> None:
              "(`gestures/textnum.py`), the pipeline and the JSON lines written; the best of three runs, timed by "
              "wall clock and by the child's CPU time (user + system), the steadier figure on a shared machine; "
              "the load average is the 1-minute one before and after the runs (when this ran: "
-             f"{os.getloadavg()[0]:.1f}, on 2 processors shared with other engineers' test runs, so every "
-             "figure here is below what a quiet machine gives). The child keeps its bytecode (as an installed "
+             f"{os.getloadavg()[0]:.1f} on 2 processors). On this virtual machine the same run's system time "
+             "varies from 0.15 to 1.6 s with the host (first touches of memory: the page faults are the same in "
+             "number, their cost is not), so the best of three is the figure to compare. The child keeps its bytecode (as an installed "
              "package does); this machine's PYTHONDONTWRITEBYTECODE would otherwise recompile the package at "
              "every start. The row is defined as before: 105,000 frames is 58 minutes of Kinect at 30 frames/s, "
              "a long file, where Python's start weighs little; a usual take (the one-recording row, 5 seconds of "
@@ -258,7 +259,7 @@ def main() -> None:
     body += ("\n\nLatency: from a frame read off the pipe to its three joint-group commands given to the "
              "robot (mapping, despike, smoothing, mirror, limits, `set_targets`); physics stepping and "
              "rendering excluded. Targets: batch at least 100,000 frames/s, the `narrob map` row 150,000 (issue "
-             "15.4; not reached on this busy machine, `docs/mapping.md` says what is left), streaming p99 under "
+             "15.4; not reached, `docs/mapping.md` says what is left), streaming p99 under "
              "2 ms.")
     print(body)
     _report.write_section("gestures", "Gestures: mapping throughput and mimic latency", body)
