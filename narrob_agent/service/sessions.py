@@ -5,8 +5,8 @@ A turn has two halves (:meth:`Agent.begin` and :meth:`Agent.finish`): the dialog
 well under a millisecond, and the actions it asks for, which may take seconds (a gesture
 played back on the robot). The answer is computed on the event loop itself, without waiting
 for any lock (``wait=False``: when another thread is in the dialogue, it is tried again a
-moment later, and after a few tries the turn goes to the pool); only the actions go to a
-shared pool of threads, so one session's slow turn does not hold up another's, and a turn
+moment later, and after a few tries the whole turn goes to a pool); only the actions go to
+a pool of motion threads, so one session's slow turn does not hold up another's, and a turn
 that moves nothing never changes threads (each hand-over between threads cost about a
 millisecond on a busy 2-core machine). Until the agent has loaded what answering loads on
 first use (WordNet takes seconds: :meth:`Agent.prepare`, run in the pool at start), and
@@ -22,7 +22,7 @@ a mood's head motion is a millisecond of physics at once; at normal priority the
 scheduler let it run out its time slice while the event loop, woken by another session's
 question, waited behind it (on 2 cores, with the clients beside it, that was most of the
 p99 of turns that move nothing). A nice value, rather than the idle class, keeps the
-motions' share bounded when other programs fill the processors: a turn thread holding the
+motions' share bounded when other programs fill the processors: a motion thread holding the
 interpreter lock or the robot is never starved for long.
 """
 
