@@ -52,6 +52,12 @@ _STORY_WORDS = frozenset(["story", "tale", "one"])
 #: What a phrase already names when the lexicon finds it (a gesture's label, "small", is no
 #: name inside "the small cat").
 _NAMED = ("Story", "Character", "Place", "Object")
+#: Kinship classes (WordNet synset names, the most specific first) and their inverses.
+_KIN_CLASSES = ("grandchild", "grandparent", "parent", "child", "offspring", "spouse", "sibling",
+                "male_sibling", "female_sibling")
+_KIN_NAMES = {"offspring": "child", "male_sibling": "sibling", "female_sibling": "sibling"}
+_KIN_INVERSE = {"grandchild": "grandparent", "grandparent": "grandchild", "parent": "child", "child": "parent",
+                "spouse": "spouse", "sibling": "sibling"}
 #: Questions whose noun phrase is looked up, and where it starts.
 _NAME_FRAMES = (
     re.compile(r"^(?:what|whats|what's) (?:is |was )?the name of (?P<np>.+?)\??$"),
@@ -71,6 +77,7 @@ class _Features:
     title: frozenset[str]     # its story's title words (stems)
     person: bool              # one of its kinds is a person in WordNet
     modifiers: frozenset[str]  # its label's other lower-case words ("golden" of "the golden bell")
+    relations: tuple[tuple[str, str], ...] = ()  # (possessor, relation): "the king's daughter"
 
 
 def _stem(word: str) -> str:
@@ -129,12 +136,15 @@ class Describer:
             person = any(self._is_person(k) for k in kinds)
             modifiers = frozenset(w for w in re.findall(r"\b[a-z]+\b", e.label) if w not in _STOP and w not in kinds)
             self.features.append(_Features(e, tuple(kinds), frozenset(words), titles.get(e.story, frozenset()),
-                                           person, modifiers))
+                                           person, modifiers, self._relations(description)))
         self._kind_words = {k for f in self.features for k in f.kinds}
         for k in self._kind_words:  # WordNet read now, not on a user's turn
             self._kind_senses(k)
         for w in ("person", "female", "male"):
             self._up(w)
+        for f in self.features:
+            for _owner, rel in f.relations:
+                self._kin(rel)
 
     # -- WordNet, cached --------------------------------------------------------------------
     def _syn(self, word: str, pos: str = "") -> tuple:
@@ -297,6 +307,125 @@ class Describer:
                 DamerauLevenshtein.distance(head, k) <= 1}
         return near.pop() if len(near) == 1 else head
 
+    # -- relations between entities ---------------------------------------------------------
+    def _relations(self, description: str) -> tuple[tuple[str, str], ...]:
+        """What a description says the entity is to another: (possessor, relation noun) for
+        "Grandma Nell's grandson" (nell, grandson), "the daughter of Old Bram" (bram, daughter)."""
+        tokens = _tokens(description)
+        out: list[tuple[str, str]] = []
+        for i, tok in enumerate(tokens):
+            if tok.endswith("'s") and i + 1 < len(tokens):
+                # The possessed noun: the first noun after any adjectives ("the king's old guard").
+                for nxt in tokens[i + 1:i + 4]:
+                    if nxt in _PHRASE_END or nxt.endswith("'s"):
+                        break
+                    if nxt not in _STOP and self._noun(nxt):
+                        out.append((tok[:-2], nxt))
+                        break
+            elif tok == "of" and 0 < i < len(tokens) - 1 and tokens[i - 1] not in _STOP and self._noun(tokens[i - 1]):
+                owner = next((w for w in tokens[i + 1:i + 4] if w not in _DET), "")
+                if owner:
+                    out.append((_stem(owner), tokens[i - 1]))
+        return tuple(out)
+
+    def _kin(self, word: str) -> str:
+        """The kinship class of a relation noun ("dad" -> parent, "granddaughter" ->
+        grandchild), from WordNet's hypernyms, or ""."""
+        up = {s.name() for s in self._up(word)}
+        for cls in _KIN_CLASSES:
+            if any(name.split(".")[0] == cls for name in up):
+                return _KIN_NAMES.get(cls, cls)
+        return ""
+
+    def _gloss_gender(self, word: str) -> str:
+        """A kinship word's gender from its glosses, or those of what it is a kind of ("father":
+        "a male parent"; "mum": ma, "informal terms for a mother": mother, "a woman who ...")."""
+        for sense in self._syn(word, "n")[:2]:
+            for s in (sense, *sense.hypernyms()[:1]):
+                gloss = set(_tokens(s.definition()))
+                if gloss & {"male", "man", "boy"}:
+                    return "m"
+                if gloss & {"female", "woman", "girl"}:
+                    return "f"
+        return ""
+
+    def _refers(self, word: str, f: _Features) -> bool:
+        """A word said as a possessor names the entity: a word of its label ("nell") or a
+        kind of it ("the king", "the cobbler")."""
+        word = _stem(word)
+        if word in {w for w in _tokens(f.entry.label) if not w.endswith("'s")} - _STOP:
+            return True
+        return any(self._fit(word, k) >= 0.8 for k in f.kinds)
+
+    def related(self, owner: Entry, relation: str) -> Entry | None:
+        """The one entity that is ``relation`` ("father", "dad", "grandson", "guard") to
+        ``owner``: said so in its own description ("Old Bram: ... Mira's father") or, for a
+        kinship, the inverse said in the owner's ("Princess Rowan: The king's daughter" ->
+        her father is the king; the gender must fit: her mother is not the king)."""
+        of = next((f for f in self.features if f.entry == owner), None)
+        if of is None:
+            return None
+        relation = self._spelt(relation)
+        kin = self._kin(relation)
+        gender = self._gender(relation) or self._gloss_gender(relation)
+        person = bool(kin) or self._is_person(relation)
+        found: list[Entry] = []
+        for f in self.features:
+            if f.entry == owner or f.entry.story != owner.story or person and f.entry.kind != "Character":
+                continue
+            if gender and f.entry.gender and f.entry.gender != gender:
+                continue
+            direct = any(self._refers(p, of) and (self._fit(relation, r) >= 0.6 or kin and self._kin(r) == kin)
+                         for p, r in f.relations)
+            inverse = bool(kin) and any(self._refers(p, f) and _KIN_INVERSE.get(self._kin(r)) == kin
+                                        for p, r in of.relations)
+            if direct or inverse:
+                found.append(f.entry)
+        return found[0] if len(found) == 1 else None
+
+    def _relation_rewrite(self, words: list[str], lexicon: Lexicon, memory: Mapping[str, str],
+                          story_of: Callable[[list[str]], str | None]) -> list[str] | None:
+        """``words`` with one entity named by its relation to another ("rowan's father",
+        "her dad", "the father of mira", "miras dad") replaced by its label, or None."""
+        for i, w in enumerate(words):
+            if i + 1 >= len(words):
+                break
+            owner: Entry | None = None
+            start, end, rel = i, i + 2, words[i + 1].strip("?,.!")
+            if w in ("her", "his"):
+                label = memory.get("last_she" if w == "her" else "last_he") or ""
+                owner = next((e for e in lexicon.entries if e.label == label and e.kind == "Character"), None)
+            elif w.endswith("'s") or w.endswith("s") and len(w) > 3:
+                base = w[:-2] if w.endswith("'s") else w[:-1]
+                for k in range(max(0, i - 2), i + 1):
+                    said = " ".join([*words[k:i], base])
+                    named = [e for at, e in lexicon.mentions(said, kinds=("Character",)) if at == 0]
+                    if named and (w.endswith("'s") or base in {x.lower() for x in re.findall(r"[A-Za-z]+", named[0].label)
+                                                               if x[:1].isupper()}):
+                        owner, start = named[0], k
+                        break
+            if owner is None and w == "of" and i > 0:
+                # "the father of mira", "the dad of the princess"
+                rel, start = words[i - 1], i - 1 - (i > 1 and words[i - 2] in _DET)
+                for j in range(min(len(words), i + 5), i + 1, -1):
+                    said = " ".join(words[i + 1:j]).strip("?,.!")
+                    named = [e for at, e in lexicon.mentions(said, kinds=("Character",)) if at <= 1]
+                    if not named and said.split()[0] in _DET:
+                        e = self.find(said, memory, story_of)
+                        named = [e] if e is not None and e.kind == "Character" else []
+                    if named:
+                        owner, end = named[0], j
+                        break
+            if owner is None or rel in _STOP or not self._noun(rel):
+                continue
+            entry = self.related(owner, rel)
+            if entry is not None:
+                if start > 0 and words[start - 1] in _DET:
+                    start -= 1  # "the king's daughter": the whole phrase
+                tail = words[end - 1][len(words[end - 1].rstrip("?,.!")):] if end <= len(words) else ""
+                return [*words[:start], entry.label + tail, *words[end:]]
+        return None
+
     # -- finding ----------------------------------------------------------------------------
     def find(self, phrase: str, memory: Mapping[str, str], story_of: Callable[[list[str]], str | None]) -> Entry | None:
         """The one entity the noun phrase describes ("the little cat", "the girl of the
@@ -337,7 +466,7 @@ class Describer:
         others = [w for w in pre[:-1] + post if w not in _STOP]
         gender = self._gender(head)
         scored: list[tuple[float, Entry]] = []
-        said_of = {w for w in others if any(_stem(w) in g.words for g in self.features)}
+        fits: list[tuple[_Features, float]] = []
         for f in self.features:
             if story and f.entry.story != story:
                 continue
@@ -346,9 +475,15 @@ class Describer:
             fit = max((self._fit(head, k) for k in f.kinds), default=0.0)
             if fit == 0.0 and gender and f.person and f.entry.gender == gender:
                 fit = 0.5  # "the boy" for a grandson the story calls "he"
-            if fit == 0.0:
-                continue
+            if fit > 0.0:
+                fits.append((f, fit))
+        # A modifier tells apart only the entities the head fits: "old" said of the king and
+        # the owl does not exclude the grandmother from "the old woman".
+        said_of = {w for w in others if any(_stem(w) in g.words for g, _fit in fits)}
+        for f, fit in fits:
             score = 2 * fit
+            if not story and last_story and f.entry.story == last_story:
+                score += 0.75  # the story being talked about ("the old lady" while on the kitten tale)
             for w in others:
                 if self._similar(w, f.words) or _stem(w) in f.title:
                     score += 1.0
@@ -377,6 +512,15 @@ class Describer:
         when nothing is described (or the phrase already names something the lexicon knows)."""
         low = " ".join(text.lower().replace("\u2019", "'").split())
         low = re.sub(r"[!.,]+$", "", low)
+        related = self._relation_rewrite(low.split(), lexicon, memory, story_of)
+        if related is not None:
+            # "who is rowan's father?" -> "who is King Aldric?"; a name asked of it as below.
+            low = " ".join(related)
+        out = self._described(low, lexicon, memory, story_of)
+        return out or (low if related is not None else "")
+
+    def _described(self, low: str, lexicon: Lexicon, memory: Mapping[str, str],
+                   story_of: Callable[[list[str]], str | None]) -> str:
         for frame in _NAME_FRAMES:
             m = frame.match(low)
             if m is not None:

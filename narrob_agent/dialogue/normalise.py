@@ -176,6 +176,23 @@ class Normaliser:
                 return single
         return word
 
+    def _sounded(self, low: str):
+        """The one vocabulary word two edits away that sounds like ``low`` (a child spells by
+        sound: "agen", "wif", "storee"), or None."""
+        from symspellpy import Verbosity
+
+        if len(low) < 3 or low in self.english and self.english[low] > 100_000:
+            return None
+        key = _sound(low)
+        near = [s for s in self._spell.lookup(low, Verbosity.ALL, max_edit_distance=2, transfer_casing=False)
+                if s.term != low and _sound(s.term) == key]
+        if not near:
+            return None
+        near.sort(key=lambda s: (s.distance, -s.count))
+        if len(near) > 1 and (near[1].distance, near[1].count) == (near[0].distance, near[0].count):
+            return None
+        return near[0]
+
     def _correct_light(self, text: str) -> str:
         out = []
         for tok in text.split():
@@ -198,6 +215,9 @@ class Normaliser:
         distance = 1 if len(low) <= 6 else 2
         found = self._spell.lookup(low, Verbosity.CLOSEST, max_edit_distance=distance,
                                    transfer_casing=False)
+        sounded = self._sounded(low)
+        if sounded is not None and (not found or _sound(found[0].term) != _sound(low)):
+            found = [sounded]  # spelt as it sounds: "agen" is "again", not "age"
         if not found:
             return word
         # At the same distance a letter left out is the likeliest slip ("helo" is "hello",
@@ -218,6 +238,24 @@ class Normaliser:
             if own * 1000 > theirs or best.distance > 1:
                 return word
         return best.term if not capitalised else best.term.capitalize()
+
+
+#: Spellings of one sound, as a child writes it: "th" said and written as "f" ("wif") or "v"
+#: ("bruvver"), "ph" as "f", a hard "c"/"ck"/"q" as "k", "z" as "s", "y" ending a word as a vowel.
+_SOUNDS = (("th", "f"), ("ph", "f"), ("v", "f"), ("ck", "k"), ("q", "k"), ("c", "k"), ("z", "s"),
+           ("wh", "w"), ("gh", ""), ("x", "ks"))
+
+
+def _sound(word: str) -> str:
+    """A rough key of how a word sounds: the spellings of one sound made one, doubled letters
+    undone, a silent final "e" dropped and each run of vowels made one ("again", "agen" ->
+    "agan"; "with", "wif" -> "waf"; "story", "storee" -> "stara"; but "nien" is not "none")."""
+    w = word.lower()
+    for spelt, sound in _SOUNDS:
+        w = w.replace(spelt, sound)
+    w = re.sub(r"(?<=[^aeiouy])e$", "", w) if len(w) > 3 else w
+    w = re.sub(r"(.)\1+", r"\1", w)
+    return w[:1] + re.sub(r"[aeiouy]+", "a", w[1:])
 
 
 _SUBJECT = r"(?:i|you|we|they)"

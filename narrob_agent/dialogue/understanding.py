@@ -34,8 +34,9 @@ from narrob_agent.dialogue.rephrase import Rephraser, load_wordnet
 
 log = logging.getLogger(__name__)
 
-#: A definite description starts so (the only phrases describe.py looks at).
-_DEFINITE = re.compile(r"\b(?:the|that|this)\b", re.IGNORECASE)
+#: A definite description starts so, or names a relation ("her father", "Rowan's dad", "the
+#: father of Mira"): the only phrases describe.py looks at.
+_DEFINITE = re.compile(r"\b(?:the|that|this|her|his)\b|\w's\b", re.IGNORECASE)
 
 #: The states where "it is Emma" or a bare "oliver" answers "what is your name?".
 NAME_STATES = frozenset({"greeting", "asking_name"})
@@ -119,7 +120,7 @@ class Understanding:
         for r in rephrased:
             if r.first:
                 add(r.text)
-        describer = self.describer if _DEFINITE.search(f"{light} {corrected}") else None
+        describer = self.describer if _DEFINITE.search(f"{light} {corrected}") or self._possessive(light) else None
         if describer is not None and d is not None and self.rephraser is not None:
             # "who is the little cat?" -> "who is Milo the kitten?" (describe.py), before
             # the sentence as said, whose "the little cat" a dictionary would answer.
@@ -138,6 +139,15 @@ class Understanding:
             if not r.first:
                 add(r.text)
         return out
+
+    def _possessive(self, text: str) -> bool:
+        """A character's name with an "s" run on, as a child writes a possessive ("miras
+        dad")."""
+        d = self.discourse
+        if d is None:
+            return False
+        return any(w.endswith("s") and len(w) > 3 and d.lexicon.mentions(w[:-1], kinds=("Character",))
+                   for w in re.findall(r"[a-z]+", text.lower()))
 
     def _named(self, text: str, state: str) -> str:
         """A name introduced in ``text`` rewritten as "my name is NAME" (what follows the name

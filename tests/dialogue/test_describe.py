@@ -65,6 +65,9 @@ def describe():
     ("what did the man who bakes bread do", "the baker"),
     ("tell me about the little house", "the hut by the sea"),  # house: its description's head
     ("whats the fishermans name", "Old Ivan"),
+    # "old" is said only of a man: it does not tell the women apart, the head does (a wife
+    # is a woman; a daughter only by her gender).
+    ("who is the old woman", "Marta"),
 ])
 def test_a_description_names_the_entity(describe, text, label):
     assert label in describe(text)
@@ -78,11 +81,36 @@ def test_a_name_question_becomes_who_is(describe):
     "who is the silver fish",    # a modifier not said of it
     "who is the dog",            # nothing of that kind
     "what is a fish",            # indefinite: the general word
-    "who is the old woman",      # "old" is said of neither woman
     "tell me about the baker",   # a name the lexicon knows: left as said
 ])
 def test_no_entity_or_a_name_already_known_is_left_alone(describe, text):
     assert describe(text) == ""
+
+
+@pytest.mark.parametrize("text, memory, label", [
+    ("who is Marta's husband", {}, "Old Ivan"),              # the inverse of "the fisherman's wife"
+    ("what did the husband of Marta do", {}, "Old Ivan"),
+    ("who is Lenas dad", {}, "the baker"),                   # a child's possessive, a kin word's synonym
+    ("who is her father?", {"last_she": "Lena"}, "the baker"),
+    ("who is his wife", {"last_he": "Old Ivan"}, "Marta"),   # said in her own description
+])
+def test_an_entity_named_by_its_relation_to_another(describe, text, memory, label):
+    assert label in describe(text, memory)
+
+
+@pytest.mark.parametrize("text, memory", [
+    ("who is Lena's mother", {}),                # the baker is her father, not her mother
+    ("who is her husband", {"last_she": "Lena"}),  # nothing says so
+])
+def test_a_relation_nothing_states_names_nobody(describe, text, memory):
+    assert describe(text, memory) == ""
+
+
+def test_the_story_talked_about_is_preferred_for_a_bare_description(describe):
+    # Marta is a wife (a woman by WordNet), Lena a woman only by her gender; while the
+    # baker's story is being talked about, "the woman" is its woman.
+    assert "Marta" in describe("who is the woman")
+    assert "Lena" in describe("who is the woman", {"last_story": "The Baker of Linden"})
 
 
 def test_a_misspelt_head_is_read_as_the_kind_one_edit_away(describe):

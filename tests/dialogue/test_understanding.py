@@ -52,6 +52,17 @@ def test_spelling_is_corrected_towards_the_robots_vocabulary(normaliser, text, c
     assert normaliser.correct(normaliser.light(text)) == corrected
 
 
+@pytest.mark.parametrize("word, sounded", [
+    ("agen", "again"),     # two edits from "again", one from "age": it sounds like the first
+    ("wif", "with"),       # "th" said as "f"
+    ("brovver", "brother"),  # ... and as "v"
+    ("fotos", "photos"),   # "ph" written as it sounds
+])
+def test_a_word_spelt_as_it_sounds_is_the_word_it_sounds_like(word, sounded):
+    normaliser = Normaliser(["again", "age", "with", "if", "wit", "brother", "bother", "photos", "foot"])
+    assert normaliser.correct_word(word) == sounded
+
+
 @pytest.mark.parametrize("word", ["jake", "Jake", "lily", "blorp", "xyzzy", "the"])
 def test_names_real_words_and_nonsense_are_left_alone(normaliser, word):
     assert normaliser.correct_word(word) == word
