@@ -43,7 +43,7 @@ _WORD = re.compile(r"[a-z0-9]+(?:'s)?")
 _PHRASE_END = frozenset("with who which that whose where in on at by from of because so and through beside "
                         "near for to under over".split())
 #: Words that start the part of a noun phrase after its head.
-_POST = frozenset("of in from with who that which at on by whose near".split())
+_POST = frozenset("of in from with who that which at on by whose near about".split())
 _DET = frozenset("the a an this that these those".split())
 _STOP = frozenset("the a an this that these those of in on at to for with from by and or is are was were be "
                   "who which whose what where when why how it its his her their there very one story tale "

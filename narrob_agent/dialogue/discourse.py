@@ -203,6 +203,8 @@ class Discourse:
                     return word
                 if low == "it" and re.search(r"\b(like|liked|love|loved|do|did)$", before):
                     return word
+                if low == "it" and re.search(r"\b(which|what)( of (your|the))? (story|stories|tale|tales|one)\b", before):
+                    return word  # "which story has a fisherman in it": the story asked for
                 target = it_target()
                 return target or word
             return word

@@ -142,6 +142,13 @@ class Normaliser:
                 out.append(tok)
                 continue
             low = self._unrepeat(low)
+            if low not in CHAT_WORDS and low not in self.vocabulary and low not in self.english and tok.islower() \
+                    and not (out and out[-1].lower().split()[-1] in _BEFORE_NAME):
+                # A word no dictionary has, spelt as a word of the robot's sounds ("wif",
+                # "agen"): read so before anything looks for titles in the sentence (not a
+                # name being given: "im kai" is no key).
+                sounded = self._sounded(low)
+                low = sounded.term if sounded is not None else low
             if low in CHAT_WORDS and not (low in ("its", "ill", "id") and low in self.vocabulary):
                 out.append(CHAT_WORDS[low])
             elif tok[:1].isupper() and low == tok.lower() and low not in CHAT_WORDS:
@@ -244,6 +251,10 @@ class Normaliser:
 #: ("bruvver"), "ph" as "f", a hard "c"/"ck"/"q" as "k", "z" as "s", "y" ending a word as a vowel.
 _SOUNDS = (("th", "f"), ("ph", "f"), ("v", "f"), ("ck", "k"), ("q", "k"), ("c", "k"), ("z", "s"),
            ("wh", "w"), ("gh", ""), ("x", "ks"))
+
+
+#: Words a name follows ("i am kai", "call me liv", "my name is zack").
+_BEFORE_NAME = frozenset("am im is me called named its i'm name names".split())
 
 
 def _sound(word: str) -> str:

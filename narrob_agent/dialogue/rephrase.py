@@ -89,6 +89,12 @@ PROPERTIES: tuple[tuple[frozenset[str], str], ...] = (
 PROPERTY_NAMES = ("gestures", "mood", "characters", "places", "things", "length", "moral", "ending")
 
 
+#: The verbs and fillers of "which story is set in / takes place in / features X (in it)".
+_HAVING_FILLER = frozenset("is was are were does do did has have had set takes take took taken place happens happen "
+                           "happened features feature featured includes include contains contain there appear appears "
+                           "appeared in it at with where you your a an any some".split())
+
+
 def _property(have: set[str]) -> str:
     """The template of the story property these words ask about, or ""."""
     for prop_words, template in PROPERTIES:
@@ -422,10 +428,30 @@ class Rephraser:
                           all(w in EVALUATIVE for w in core[end + 1:])):
 
                 out.append(Reading(f"tell story {found}", True))
+        having = self._story_having(words)
+        if having:
+            # A title asked for is a confident frame; "which story ..." is tried after as said.
+            out.append(Reading(having, words[0] == "what" and words[1] in ("is", "was")))
         follow = self._follow_up(words, memory)
         if follow:
             out.append(Reading(follow, False))
         return out
+
+    @staticmethod
+    def _story_having(words: list[str]) -> str:
+        """ "which story is set in a palace", "in what tale does a fisherman appear", "which one
+        has a bridge in it", "what is the story about the lost kitten called": the story asked
+        for by what it has, as "which story has X" (tried after the sentence as said)."""
+        said = " ".join(words)
+        m = re.match(r"^(?:in )?(?:which|what) (?:of (?:your|the) )?(?:story|stories|tale|tales|one)\b(.*)$", said)
+        # The title asked for: "what is the story about the lost kitten called", "what is the
+        # name of the tale with the owl".
+        m = m or re.match(r"^what (?:is|was) (?:the (?:name|title) of )?the (?:story|tale|one) (?:about|with|where|in which)"
+                          r"\b(.*?)(?: called| named)?$", said)
+        if m is None:
+            return ""
+        content = [w for w in m.group(1).split() if w not in _HAVING_FILLER]
+        return f"which story has {' '.join(content)}" if content else ""
 
     def _frame_word(self, word: str) -> str:
         """A misspelt "story" or "stories" ("storee", "stroy") as the frame word itself: a

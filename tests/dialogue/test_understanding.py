@@ -63,6 +63,15 @@ def test_a_word_spelt_as_it_sounds_is_the_word_it_sounds_like(word, sounded):
     assert normaliser.correct_word(word) == sounded
 
 
+def test_a_word_no_dictionary_has_is_read_by_its_sound_before_titles_are_looked_for():
+    # The light reading (the one the rephraser looks for titles in) already has "with".
+    normaliser = Normaliser(["tell", "me", "the", "one", "with", "kitten", "again", "key"])
+    assert normaliser.light("im kai") == "i am kai"  # a name given is not read by its sound
+    assert normaliser.light("tel me the one wif the kitten") == "tell me the one with the kitten"
+    assert normaliser.light("do it agen") == "do it again"
+    assert normaliser.light("Wif") == "Wif"  # capitalised: maybe a name
+
+
 @pytest.mark.parametrize("word", ["jake", "Jake", "lily", "blorp", "xyzzy", "the"])
 def test_names_real_words_and_nonsense_are_left_alone(normaliser, word):
     assert normaliser.correct_word(word) == word
