@@ -49,6 +49,8 @@ _STOP = frozenset("the a an this that these those of in on at to for with from b
                   "who which whose what where when why how it its his her their there very one story tale "
                   "stories tales book do does did has have had not".split())
 _STORY_WORDS = frozenset(["story", "tale", "one"])
+#: Heads that name the robot's own gestures, never a story's entity ("that gesture").
+_NOT_ENTITY = frozenset("gesture gestures move moves movement movements motion motions".split())
 #: What a phrase already names when the lexicon finds it (a gesture's label, "small", is no
 #: name inside "the small cat").
 _NAMED = ("Story", "Character", "Place", "Object")
@@ -461,7 +463,7 @@ class Describer:
                 return None
             post = post[:j]
         head = self._spelt(pre[-1])
-        if head in _STOP or head in _STORY_WORDS:
+        if head in _STOP or head in _STORY_WORDS or head in _NOT_ENTITY:
             return None
         others = [w for w in pre[:-1] + post if w not in _STOP]
         gender = self._gender(head)

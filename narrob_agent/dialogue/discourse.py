@@ -28,7 +28,7 @@ _STORY_HINT = re.compile(r"\b(in it|about|long|short|tell|read|take place|happen
 _GESTURE_HINT = re.compile(r"\b(mean|means|again|show|label|rename|delete|remove|gesture|perform|do)\b", re.IGNORECASE)
 _ELLIPSIS = re.compile(r"^\s*(?:and|what about|how about|and what about)\s+(.+?)\s*[?.!]*\s*$", re.IGNORECASE)
 _PRONOUN = re.compile(r"\b(he|him|his|she|her|hers|it|that one|this one|that story|this story|"
-                      r"the same one)\b", re.IGNORECASE)
+                      r"the same one|that gesture|this gesture|the same gesture|that move|this move)\b", re.IGNORECASE)
 
 
 @dataclass(frozen=True)
@@ -195,6 +195,10 @@ class Discourse:
                 following = text[m.end():].split()[:1]
                 nounish = bool(following) and following[0].lower().strip("?.!,") not in ("do", "did", "say", "go", "and", "")
                 return f"{she}'s" if nounish else she
+            if low in ("that gesture", "this gesture", "the same gesture", "that move", "this move"):
+                # "what does that gesture mean?" after one was shown or talked about
+                gesture = memory.get("last_gesture") or ""
+                return f"the {gesture} gesture" if gesture else word
             if allow_it and low in ("it", "that one", "this one", "that story", "this story", "the same one"):
                 before = text[:m.start()].strip().lower()
                 after = text[m.end():].strip().lower()

@@ -68,6 +68,8 @@ FRAME = frozenset("the a an one story stories tale tales about of with called na
                   "little bit first same".split())
 TRAILING = frozenset("then now please pls plz again thanks thank too ok okay maybe today "
                      "instead first".split())
+#: Adverbs that end a question and change nothing it asks.
+HEDGES = frozenset("exactly actually really precisely anyway honestly".split())
 #: Property words of a story question, in order of precedence, with the canonical request.
 PROPERTIES: tuple[tuple[frozenset[str], str], ...] = (
     (frozenset("gesture gestures move moves movement movements motion motions action actions "
@@ -401,6 +403,11 @@ class Rephraser:
         if not words or len(words) > 24:
             return []
         out: list[Reading] = []
+        hedged = len(words)
+        while len(words) > 2 and words[-1] in HEDGES:
+            words = words[:-1]  # "what are you exactly?", "who is the owl actually"
+        if len(words) < hedged:
+            out.append(Reading(" ".join(words), True))
         again = self._same_again(words, memory)
         if again:
             return [Reading(again, True)]
