@@ -157,6 +157,9 @@ class Discourse:
         if not any(memory.get(k) for k in MEMORY):
             return text
         m = _ELLIPSIS.match(text)
+        if m and re.match(r"(?i)(what|who|whom|where|why|how|when|which|did|does|do|is|was|are|were|can)\b", m.group(1)) \
+                and text.lower().startswith("and "):
+            m = None  # "and what does the queen want?": a question of its own, not "what about X"
         if m and not pronouns_only:
             rest = m.group(1)
             if self.lexicon.mentions(rest) or _PRONOUN.search(rest):

@@ -138,6 +138,9 @@ _QUESTION = frozenset(
 "what which who whom where how does do did is are can could will would "
                       "tell list name show".split())
 _WH = frozenset("what which who where how".split())
+#: What follows a question word that starts a question ("who is", "what did"), not a clause
+#: ("go on from where you were").
+_QUESTION_AUX = frozenset("is was are were did does do can could will would has have".split())
 _ELLIPSIS = re.compile(r"^(?:and what about|and how about|but what about|what about|how about|what of|"
                        r"and also|ok and|okay and|and|but|also|now|so)\s+(.+?)\s*$")
 _PRONOUNS = frozenset("it this that he she him her they them its".split())
@@ -543,6 +546,8 @@ class Rephraser:
         have = set(core)
         if have & {"not", "never", "no", "gesture", "gestures"} or have & {"story", "tale", "one"} and self.story(core):
             return ""
+        if any(w in _WH | {"why", "when"} and nxt in _QUESTION_AUX for w, nxt in zip(core[1:], core[2:])):
+            return ""  # "hang on, who is Tomas?": a question after the control word (as said)
         text = f" {' '.join(core)} "
         for words, phrases, canonical in CONTROLS:
             if have & words or any(f" {p} " in text for p in phrases):

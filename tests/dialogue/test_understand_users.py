@@ -201,3 +201,23 @@ def test_a_gesture_shown_by_its_verb_or_misspelt(rephraser):
     assert [r.text for r in rephraser.rewrite("could you show the children how you cry", {}, "global")] == \
         ["show me the cry gesture"]
     assert [r.text for r in rephraser.rewrite("do the cryy one", {}, "global")] == ["show me the cry gesture"]
+
+
+@pytest.mark.parametrize("text, answer", [
+    ("hang on, who is Tomas?", "Tomas the guard"),      # a pause word, then a question
+    ("wait a second, where is the golden bell?", "bell"),
+])
+def test_a_question_after_a_pause_word_is_answered_with_the_story_paused(engine, text, answer):
+    session = "pauseq" + re.sub(r"\W", "", text)[:14]
+    _telling(engine, session)
+    result = engine.turn(session, text)
+    assert [a.name for a in result.actions] == ["PauseNarration"], result.reply
+    assert answer in result.reply and result.reply.endswith("Shall I go on?"), result.reply
+
+
+def test_and_before_a_question_of_its_own_is_no_follow_up(engine):
+    engine.turn("andq", "tell me about Mira")
+    result = engine.turn("andq", "and who is Old Bram?")
+    assert result.reply.startswith("Old Bram:"), result.reply
+    result = engine.turn("andq", "and what does the queen want?")
+    assert "do not know anything about" not in result.reply and "Queen" in result.reply, result.reply
