@@ -259,8 +259,10 @@ class Describer:
         else:
             said = set(self._syn(head, "n"))
             senses, first, up, gloss_heads = self._kind_senses(kind)
-            if said and said & senses:
+            if said and said & first:
                 score = 0.95  # a synonym: the word itself (1) wins a tie ("the king", not the queen)
+            elif said and said & senses:
+                score = 0.6  # a synonym only in a later sense of the kind ("king" is queen's fifth)
             elif said and (said & up or _stem(head) in gloss_heads):
                 score = 0.8
             elif said and first & self._up(head):

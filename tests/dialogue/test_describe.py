@@ -115,3 +115,22 @@ def test_the_story_talked_about_is_preferred_for_a_bare_description(describe):
 
 def test_a_misspelt_head_is_read_as_the_kind_one_edit_away(describe):
     assert "Old Ivan" in describe("who is the fishermna")
+
+
+def test_the_story_talked_about_does_not_outweigh_the_word_itself():
+    # "king" is only the fifth sense of "queen" in WordNet: while the queen's story is being
+    # talked about, "the king" is still the other story's king.
+    from narrob_agent.errors import NarrobError
+    from narrob_agent.wordnet import wordnet
+
+    try:
+        wn = wordnet()
+    except NarrobError as exc:
+        pytest.skip(f"WordNet is not set up: {exc}")
+    rows = [("Story", "The Frog Pond", "", ""), ("Story", "The Snow Palace", "", ""),
+            ("Character", "King Oskar", "The Frog Pond", "m"), ("Character", "the queen", "The Snow Palace", "f")]
+    lexicon = Lexicon(rows)
+    describer = Describer(lexicon.entries, {"King Oskar": "An old king who keeps a frog.",
+                                            "the queen": "A cold queen who lives in a palace of ice."}, wn)
+    out = describer.rewrite("what did the king do", lexicon, {"last_story": "The Snow Palace"}, lambda _w: None)
+    assert "King Oskar" in out
