@@ -117,6 +117,8 @@ def extract(text: str, *, introduced: bool = True) -> Name | None:
     picked: list[str] = []
     for k, w in enumerate(words):
         bare = w.rstrip(".").lower()
+        if w.isdigit() and not picked and years:
+            return Name("", years)  # "im 7": an age in digits, not a name
         if w in ",;:!?" or w.isdigit():
             break
         if picked and bare in BOUNDARY:

@@ -49,7 +49,7 @@ CHAT_WORDS: dict[str, str] = {
     "whatcha": "what are you", "doin": "doing", "hav": "have", "gr8": "great", "l8r": "later",
     "pic": "picture", "sry": "sorry", "soz": "sorry", "omg": "oh my god",
     # Slips common enough to be real words in the frequency list, so never "corrected":
-    "tel": "tell", "wich": "which", "wen": "when", "becuz": "because",
+    "tel": "tell", "wich": "which", "wen": "when", "becuz": "because", "wy": "why",
 }
 #: A whole turn that is only this means yes / no ("ya" alone is yes; "see ya" is not).
 WHOLE_TURN: dict[str, str] = {

@@ -120,6 +120,7 @@ def test_number_words_and_their_misspellings(word, digits):
 @pytest.mark.parametrize("text, years, name", [
     ("i am fiive", "5", ""), ("im nien years old", "9", ""), ("I'm seventeen", "17", ""),
     ("my name is Ada and i am sevenn", "7", "Ada"), ("i am fine", "", None),
+    ("im 8", "8", ""),  # digits: an age too
 ])
 def test_an_age_is_an_age_and_not_a_name(text, years, name):
     assert age(text) == years

@@ -34,7 +34,7 @@ def normaliser():
 # -- normalisation ----------------------------------------------------------------------------
 @pytest.mark.parametrize("text, light", [
     ("thx", "thanks"), ("ya", "yes"), ("nah", "no"), ("im Zack", "i am Zack"),
-    ("whats ur name", "what is your name"), ("yesssss", "yes"), ("hellooooo", "hello"),
+    ("whats ur name", "what is your name"), ("yesssss", "yes"), ("hellooooo", "hello"), ("wy", "why"),
     ("do u no any stories", "do you know any stories"), ("plz", "please"), ("v29", "v29"),
 ])
 def test_light_normalisation_rewrites_chat_speak_and_repeated_letters(normaliser, text, light):
