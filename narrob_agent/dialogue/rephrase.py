@@ -498,6 +498,8 @@ class Rephraser:
             return f"which stories use the {gesture[0][1].label} gesture" if gesture else ""
         if have & {"stories", "tales"} and not have & {"story", "tale"}:
             return ""  # "which stories use the thunder gesture" asks about gestures
+        if have & {"mean", "means", "meaning"} and not have & {"story", "tale"}:
+            return ""  # "what does that gesture mean?": the gesture's meaning, not a story's gestures
         template = _property(have)
         if template:
             if template.startswith("what places") and "where" in have:
