@@ -408,6 +408,10 @@ class Describer:
                                                                if x[:1].isupper()}):
                         owner, start = named[0], k
                         break
+                if owner is None and w.endswith("'s") and i > 0 and words[i - 1] in _DET:
+                    # "the princess's dad": the owner named by a description of its own
+                    e = self.find(f"the {base}", memory, story_of)
+                    owner, start = (e, i - 1) if e is not None and e.kind == "Character" else (None, i)
             if owner is None and w == "of" and i > 0:
                 # "the father of mira", "the dad of the princess"
                 rel, start = words[i - 1], i - 1 - (i > 1 and words[i - 2] in _DET)

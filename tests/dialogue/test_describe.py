@@ -93,6 +93,7 @@ def test_no_entity_or_a_name_already_known_is_left_alone(describe, text):
     ("who is Lenas dad", {}, "the baker"),                   # a child's possessive, a kin word's synonym
     ("who is her father?", {"last_she": "Lena"}, "the baker"),
     ("who is his wife", {"last_he": "Old Ivan"}, "Marta"),   # said in her own description
+    ("who is the wife's husband?", {}, "Old Ivan"),          # the owner named by a description
 ])
 def test_an_entity_named_by_its_relation_to_another(describe, text, memory, label):
     assert label in describe(text, memory)
