@@ -434,12 +434,16 @@ class Rephraser:
             end = next((i for i, w in enumerate(core) if w in ("one", "story", "tale")), len(core) - 1)
             found = self.story(core[:end + 1])
             choosing = state in ("choosing_story", "offer_story", "offer_chosen", "after_story")
-            if not found and choosing and core[end] in ("one", "story", "tale") and \
+            if not found and core[end] in ("one", "story", "tale") and \
                     core[end + 1:end + 2] in (["with"], ["about"], ["where"], ["in"]):
-                # "the one with the princess" (misspelt too): the story by who or what is in it
-                found = self.story(core[end + 2:])
-                end = len(core) - 1 if found else end
-            if found and (choosing and end == len(core) - 1 or core[end] in ("one", "story", "tale") and
+                # "the one with the princess (in it)" (misspelt too): the story by who or what
+                # is in it, chosen or asked for
+                rest = core[end + 2:-2] if core[-2:] == ["in", "it"] else core[end + 2:]
+                found = self.story(rest)
+                by_content = bool(found)
+            else:
+                by_content = False
+            if found and (by_content or choosing and end == len(core) - 1 or core[end] in ("one", "story", "tale") and
                           all(w in EVALUATIVE for w in core[end + 1:])):
 
                 out.append(Reading(f"tell story {found}", True))
