@@ -36,6 +36,10 @@ log = logging.getLogger(__name__)
 #: Words per minute a story is told at (a calm storyteller's pace).
 WORDS_PER_MINUTE = 140
 VERSION = 1
+#: A phrase saying where to or where at ("down a narrow lane", "into the palace").
+_PLACE_PHRASE = re.compile(r"\b(?:into|onto|to|towards|through|along|down|up|across|over|out of|under|"
+                           r"inside|behind|at|in)\s+(?:the|a|an|his|her|their)\s+(?:[a-z]+\s+){0,2}[a-z]+",
+                           re.IGNORECASE)
 _STOP = frozenset(["a", "an", "the", "this", "that", "these", "those", "of", "in", "on", "at", "to", "for", "with", "from", "by", "and", "or", "but", "so", "who", "what", "where", "when", "why", "how", "which", "is", "are", "was", "were", "be", "been", "being", "do", "does", "did", "done", "has", "have", "had", "can", "could", "will", "would", "shall", "should", "may", "might", "must", "i", "you", "he", "she", "it", "we", "they", "me", "him", "her", "us", "them", "my", "your", "his", "its", "our", "their", "there", "then", "than", "very", "just", "also", "not", "no", "yes", "did", "story", "tale", "one", "please", "tell", "say", "said", "about", "happen", "happened", "happens", "make", "made", "get", "got", "go", "went", "come", "came"])
 _PRONOUNS = {"he": "m", "him": "m", "his": "m", "she": "f", "her": "f", "hers": "f", "it": "n", "its": "n"}
 _FEMALE = frozenset(["queen", "princess", "girl", "grandma", "grandmother", "mother", "mum", "mom", "daughter", "lady", "woman", "sister", "aunt", "wife", "witch"])
@@ -128,6 +132,7 @@ class StoryProfile:
         df = Counter(lem for lems in self.lemmas for lem in set(lems))
         n = len(self.sentences)
         about = self._mentions(focus_words)
+        where = question.lower().lstrip().startswith("where")
         scored = []
         for i, lems in enumerate(self.lemmas):
             if focus_words and not about[i]:
@@ -147,6 +152,8 @@ class StoryProfile:
                 score += 0.5  # named in the sentence itself, not only by a pronoun
             if self._acts(i, focus_words or set(words)):
                 score += 0.75  # the focus (or a word asked about) does something here: then a verb
+            if where and _PLACE_PHRASE.search(self.sentences[i]):
+                score += 1.0  # "where did Milo go": a sentence that says where to
             if score > 0 and (wanted and score > 0.5 or not wanted):
                 scored.append((score, i))
         if not scored:
