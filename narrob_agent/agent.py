@@ -686,6 +686,10 @@ class Agent:
         self._telling()
         self.teller.back()
 
+    def _do_RepeatSentence(self, session, action):
+        self._telling()
+        self.teller.repeat()
+
     def _do_RestartNarration(self, session, action):
         self._telling()
         self.teller.restart()

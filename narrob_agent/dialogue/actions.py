@@ -283,6 +283,13 @@ class BackSentence(Action):
     """Go back one sentence (the one before the sentence being told)."""
 
 
+@declare("repeatsentence")
+@dataclass(frozen=True)
+class RepeatSentence(Action):
+    """Say the sentence just heard again (the one being told, or the one before when it
+    has only just begun)."""
+
+
 @declare("restartnarration")
 @dataclass(frozen=True)
 class RestartNarration(Action):
@@ -338,5 +345,5 @@ __all__ = [  # noqa: RUF022 - the machinery first, then the actions in declarati
     "StartRecording", "StopRecording", "DiscardRecording", "PlayBack", "LabelLastRecording",
     "PerformGesture", "RenameGesture", "AddLabel", "RemoveLabel", "DeleteGesture", "ExpressEmotion",
     "StartNarration", "StopNarration", "PauseNarration", "ResumeNarration", "SkipSentence",
-    "BackSentence", "RestartNarration", "NarrationSpeed"]
+    "BackSentence", "RepeatSentence", "RestartNarration", "NarrationSpeed"]
 assert set(__all__) >= set(ACTIONS), "every action is exported"

@@ -60,6 +60,9 @@ CATCH_UP_PACE = 3.0
 #: The most an utterance is handed to the voice before its time, to make up for a player
 #: whose sound starts late (robot seconds).
 MAX_VOICE_LEAD_S = 0.3
+#: "Say that again" repeats the sentence being told once this much of it (story seconds,
+#: about four words) has been said; asked sooner, the listener means the one before.
+REPEAT_HEARD_S = 1.2
 
 STATES = ("idle", "telling", "paused", "stopped", "finished")
 
@@ -555,6 +558,12 @@ class Storyteller:
         self._stop_voice()
         self._command("jump", -1, state="telling")
 
+    def repeat(self) -> None:
+        """Say again the sentence just heard: the one being told once ``REPEAT_HEARD_S`` of it
+        have been said, else (it has only just begun) the one before."""
+        self._stop_voice()
+        self._command("repeat", state="telling")
+
     def restart(self) -> None:
         """Tell the story again from its first sentence."""
         self._stop_voice()
@@ -780,7 +789,7 @@ class Storyteller:
                             raise _Stop()
                         if name2 == "speed":
                             self._speed = float(value2)
-                        elif name2 in ("resume", "jump", "goto"):
+                        elif name2 in ("resume", "jump", "goto", "repeat"):
                             resumed = (name2, value2)
                     self._set_state("telling")
                     self._emit(StoryEvent("resumed", title, now(), index=indexes[max(current, 0)], total=total))
@@ -791,6 +800,9 @@ class Storyteller:
                         if robot is not None:
                             with robot.lock:
                                 performance.begin(robot.robot)
+                if name == "repeat":
+                    heard = t - starts[max(current, 0)]
+                    name, value = "jump", (0 if heard >= REPEAT_HEARD_S else -1)
                 if name in ("jump", "goto"):
                     target = (max(current, 0) + int(value)) if name == "jump" else int(value)
                     end_gestures(t, set())

@@ -147,6 +147,7 @@ SCENARIOS: dict[str, dict[str, tuple]] = {
                         "failure": ((), "do resumenarration", "narration not resumed", None)},
     "SkipSentence": {"success": (("do narrate the storm",), "do skipsentence", None, None)},
     "BackSentence": {"success": (("do narrate the storm",), "do backsentence", None, None)},
+    "RepeatSentence": {"success": (("do narrate the storm",), "do repeatsentence", None, None)},
     "RestartNarration": {"success": (("do narrate the storm",), "do restartnarration", None, None)},
     "NarrationSpeed": {"success": (("do narrate the storm",), "do narrationspeed slower", None, None)},
 }

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
-from narrob_agent.narrate.storyteller import StoryEvent, Storyteller
+from narrob_agent.narrate.storyteller import REPEAT_HEARD_S, StoryEvent, Storyteller
 from narrob_agent.robot.joints import JOINT_LIMITS, REST_POSE
 
 DATA = Path(__file__).parent / "data"
@@ -204,6 +204,30 @@ def test_next_back_restart_and_speed(robot, kb, story_annotator):
     # Twice as fast: the second telling takes about half the robot time of the first.
     starts = [e.t_s for e in events if e.kind == "sentence_started"]
     assert (starts[9] - starts[6]) < 0.7 * (starts[5] - starts[3]) + 0.5
+
+
+def test_say_that_again_repeats_the_sentence_just_heard(robot, kb, story_annotator):
+    """Asked as a sentence begins, "say that again" means the one before; asked once some of
+    it was said, the sentence being told."""
+    teller, events = _teller(robot, kb, story_annotator)
+    done: dict[str, float] = {}
+
+    def steer(event):
+        if event.kind == "sentence_started" and event.index == 2 and "early" not in done:
+            done["early"] = event.t_s
+            teller.repeat()                  # 2 has just begun: 1 again
+        elif event.kind == "sentence_started" and event.index == 1 and "early" in done and "again" not in done:
+            done["again"] = event.t_s
+        elif event.kind == "word" and event.index == 1 and "again" in done and "late" not in done \
+                and event.t_s - done["again"] > REPEAT_HEARD_S + 0.3:
+            done["late"] = event.t_s
+            teller.repeat()                  # well into 1: 1 once more
+
+    teller.subscribe(steer)
+    teller.tell(SHORT)
+    assert teller.wait(120) and teller.state == "finished"
+    told = [e.index for e in events if e.kind == "sentence_started"]
+    assert told == [0, 1, 2, 1, 1, 2, 3]
 
 
 def test_a_story_that_cannot_be_annotated_fails_as_an_event(robot, kb):
