@@ -55,15 +55,14 @@ SLOW_ANSWER_S = 0.05
 MOTION_NICE = 10
 
 
-def lower_priority(steps: int | None = None) -> None:
-    """Lower the calling thread's CPU priority by ``steps`` of nice (Linux, where nice is
-    per thread; elsewhere nothing). Only ever lowered: raising it again needs privileges."""
+def lower_priority() -> None:
+    """Lower the calling thread's CPU priority by ``MOTION_NICE`` steps of nice (Linux, where
+    nice is per thread; elsewhere nothing). Only ever lowered: raising it again needs privileges."""
     if not sys.platform.startswith("linux"):
         return
-    steps = MOTION_NICE if steps is None else steps
     tid = threading.get_native_id()
     try:
-        os.setpriority(os.PRIO_PROCESS, tid, min(19, os.getpriority(os.PRIO_PROCESS, tid) + steps))
+        os.setpriority(os.PRIO_PROCESS, tid, min(19, os.getpriority(os.PRIO_PROCESS, tid) + MOTION_NICE))
     except OSError as exc:  # a sandbox that forbids it: the motions still run, at equal priority
         log.debug("the motion threads keep the event loop's priority: %s", exc)
 
