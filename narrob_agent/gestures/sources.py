@@ -16,9 +16,11 @@ raises :class:`~narrob_agent.errors.NarrobError` naming the file and line.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
 import math
+import mmap
 import os
 import stat
 import sys
@@ -222,7 +224,7 @@ class Timeline:
         if not len(positive):
             self.scale = self.scale or 1.0
             return
-        median = float(np.median(positive))
+        median = _median(positive)
         if self.scale is None:
             self.unit = min(TIME_UNITS, key=lambda u: abs(math.log(median * TIME_UNITS[u] * SENSOR_FPS)))
             self.scale = TIME_UNITS[self.unit]
@@ -316,6 +318,17 @@ class Timeline:
 
 
 _UNIT_NAMES = {"s": "seconds", "ms": "milliseconds", "us": "microseconds", "100ns": "100-ns ticks"}
+
+
+def _median(values: np.ndarray) -> float:
+    """``np.median`` of a non-empty array without NaN, as it computes it (the middle value,
+    or the mean of the two middle ones), without the import of ``numpy.ma`` that it makes:
+    a hundredth of a second of every ``narrob map``."""
+    half = len(values) // 2
+    if len(values) % 2:
+        return float(np.partition(values, half)[half])
+    low, high = np.partition(values, [half - 1, half])[half - 1:half + 1]
+    return float((low + high) / 2)
 
 
 def _chain(head: list, rest: Iterator) -> Iterator:
@@ -639,11 +652,11 @@ def _kinect_arrays(path: Path, sep: str | None, joints: int, index: np.ndarray, 
     picked = np.arange(15) if wanted is None else np.asarray(wanted, dtype=np.intp)
     index = index[picked]
     data = _file_bytes(path)
-    if data.startswith(b"\xef\xbb\xbf"):
-        data = data[3:]
+    # Where the numbers start (after a byte order mark, a header): an offset, not a copy.
+    start = 3 if data[:3] == b"\xef\xbb\xbf" else 0
     counts_ok = (1 + joints * 4, 1 + joints * 3)
-    first_end = data.find(b"\n")
-    first = data[:first_end if first_end >= 0 else len(data)]
+    first_end = data.find(b"\n", start)
+    first = data[start:first_end if first_end >= 0 else len(data)]
     if first.strip() and first.translate(None, _NUMBER_BYTES):
         try:
             fields = [f.strip() for f in (first.decode().split(sep) if sep else first.decode().split())]
@@ -653,10 +666,10 @@ def _kinect_arrays(path: Path, sep: str | None, joints: int, index: np.ndarray, 
             fields = fields[:-1]
         if not _is_header(fields, counts_ok):
             return None
-        data = data[first_end + 1:] if first_end >= 0 else b""   # a header (only ever the first line)
-    rows = _regular_rows(data, sep, joints, index)
+        start = first_end + 1 if first_end >= 0 else len(data)   # a header (only ever the first line)
+    rows = _regular_rows(data, start, sep, joints, index)
     if rows is None:
-        rows = _loadtxt_rows(data, sep, joints, index)
+        rows = _loadtxt_rows(data[start:], sep, joints, index)
     if rows is None or not len(rows) or not np.isfinite(rows[:, 0]).all():
         return None
     n, k = len(rows), len(picked)
@@ -667,21 +680,37 @@ def _kinect_arrays(path: Path, sep: str | None, joints: int, index: np.ndarray, 
     if k == 15:
         pos, conf = read, states
     else:
-        pos, conf = np.full((n, 15, 3), np.nan), np.zeros((n, 15))
+        # Each value written once: the joints read from the file, NaN (confidence 0) for the others.
+        pos, conf = np.empty((n, 15, 3)), np.empty((n, 15))
         lead = int(picked[0])
         # A run of joints (the pipeline's are 0..8) is one slice: many times quicker than a gather.
-        at = slice(lead, lead + k) if np.array_equal(picked, np.arange(lead, lead + k)) else picked
-        pos[:, at], conf[:, at] = read, states
+        if np.array_equal(picked, np.arange(lead, lead + k)):
+            pos[:, lead:lead + k], conf[:, lead:lead + k] = read, states
+            pos[:, :lead], conf[:, :lead] = np.nan, 0.0
+            pos[:, lead + k:], conf[:, lead + k:] = np.nan, 0.0
+        else:
+            others = np.setdiff1d(np.arange(15), picked)
+            pos[:, picked], conf[:, picked] = read, states
+            pos[:, others], conf[:, others] = np.nan, 0.0
     # No orientations in these files: identity, confidence 0 (read-only views, not 100 MB of copies).
     quat = np.broadcast_to(np.array([1.0, 0.0, 0.0, 0.0]), (n, 15, 4))
     return times, pos, quat, conf, np.broadcast_to(0.0, (n, 15))
 
 
-def _file_bytes(path: Path) -> bytes:
-    """A regular file's bytes in one read of its size (fileio's bounded reader gathers chunks
-    and joins them: a second copy of 75 MB); a file that grew past its size is read that way."""
+#: Files at least this big are mapped into memory rather than read.
+_MAP_BYTES = 1 << 20
+
+
+def _file_bytes(path: Path) -> bytes | mmap.mmap:
+    """A regular file's bytes: a big one mapped read-only (the page cache's own pages: a read
+    would copy 75 MB into fresh memory, a page fault every 4 kB, a tenth of a second on a
+    virtual machine), a small one in one read of its size (fileio's bounded reader gathers
+    chunks and joins them: a second copy); a file that grew past its size is read that way."""
     with open(path, "rb", buffering=0) as handle:
         size = os.fstat(handle.fileno()).st_size
+        if _MAP_BYTES <= size <= fileio.limit("skeleton"):
+            with contextlib.suppress(OSError, ValueError):   # a file system that cannot map: read it
+                return mmap.mmap(handle.fileno(), size, access=mmap.ACCESS_READ)
         data = handle.read(size + 1) if size <= fileio.limit("skeleton") else b""
     return data if 0 < len(data) <= size else fileio.read_bytes(path, "skeleton", path.name)
 
@@ -695,16 +724,17 @@ def _columns(joints: int, index: np.ndarray, width: int) -> list[int] | None:
     return [0] + [1 + int(k) * per + c for k in index for c in range(3)] + states
 
 
-def _regular_rows(data: bytes, sep: str | None, joints: int, index: np.ndarray) -> np.ndarray | None:
-    """The used columns of a file whose every line has the same fields, one separator between
-    them (a comma, or for whitespace one space): :func:`~narrob_agent.gestures.textnum.delimited_columns`,
-    the quick path; None for anything else."""
+def _regular_rows(data: bytes | mmap.mmap, start: int, sep: str | None, joints: int,
+                  index: np.ndarray) -> np.ndarray | None:
+    """The used columns of the lines from ``data[start]`` on when every line has the same
+    fields, one separator between them (a comma, or for whitespace one space):
+    :func:`~narrob_agent.gestures.textnum.delimited_columns`, the quick path; None for anything else."""
     cut = b"," if sep else b" "
-    end = data.find(b"\n", 0, 1 << 16)
-    first = data[:end if end >= 0 else 1 << 16]
+    end = data.find(b"\n", start, start + (1 << 16))
+    first = data[start:end if end >= 0 else start + (1 << 16)]
     width = first.count(cut) + (0 if first.endswith(cut) else 1)
     columns = _columns(joints, index, width)
-    return None if columns is None else delimited_columns(data, cut, columns, width)
+    return None if columns is None else delimited_columns(data, cut, columns, width, start)
 
 
 def _loadtxt_rows(data: bytes, sep: str | None, joints: int, index: np.ndarray) -> np.ndarray | None:

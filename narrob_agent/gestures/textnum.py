@@ -17,6 +17,8 @@ names the line of any error.
 
 from __future__ import annotations
 
+import mmap
+
 import numpy as np
 
 from narrob_agent.gestures.parallel import each
@@ -105,58 +107,73 @@ def _decode(b: np.ndarray, windows: np.ndarray, start: np.ndarray, end: np.ndarr
     return (whole - left * _NINE.take(at)) / _POWER.take(at), odd
 
 
-def delimited_columns(data: bytes, sep: bytes, columns: list[int], width: int) -> np.ndarray | None:
-    """The ``columns`` of every line of ``data`` (text of ``width`` numbers a line separated by
-    ``sep``, an optional trailing separator), as an (n lines, len(columns)) array; None when
-    the text is not that regular (the caller reads it another way).
+def delimited_columns(data: bytes | mmap.mmap, sep: bytes, columns: list[int], width: int,
+                      start: int = 0) -> np.ndarray | None:
+    """The ``columns`` of every line of ``data[start:]`` (text of ``width`` numbers a line
+    separated by ``sep``, an optional trailing separator), as an (n lines, len(columns))
+    array; None when the text is not that regular (the caller reads it another way).
 
-    ``data`` must not start with a header; blank lines at its end are allowed.
+    ``data`` may be a file mapped into memory; from ``start`` it must not hold a header
+    (that is the caller's to skip); blank lines at its end are allowed.
     """
     end = len(data)
-    while end and data[end - 1] in b" \t\r\n":
+    while end > start and data[end - 1] in b" \t\r\n":
         end -= 1
-    if not end or len(sep) != 1 or not hasattr(np, "bitwise_count") or data[end:].strip(b"\n"):
+    if end <= start or len(sep) != 1 or not hasattr(np, "bitwise_count") or data[end:].strip(b"\n"):
         return None
-    if sep in _NUMBER_BYTES or data.translate(None, _NUMBER_BYTES + sep):   # one pass in C
+    if sep in _NUMBER_BYTES:
         return None
-    text = data if end < len(data) else data + b"\n"   # every line ends with a newline
+    text = data if end < len(data) else bytes(data) + b"\n"   # every line ends with a newline
     b = np.frombuffer(text, np.uint8, count=end + 1)
-    padded = text if len(text) >= 32 else text + bytes(32)   # room for a first field's window
+    padded = text if len(text) >= 32 else bytes(text) + bytes(32)   # room for a first field's window
     # The 16 bytes from every offset (a view, not a copy).
     windows = np.ndarray((len(padded) - 15,), dtype="V16", buffer=padded, strides=(1,))
     cols = np.asarray(columns, dtype=np.intp)
+    allowed = _NUMBER_BYTES + sep
     # Blocks of whole lines: every array made here stays small (no fresh pages to fault in).
     bounds = []
-    lo = 0
+    lo = start
     while lo <= end:
         hi = text.find(b"\n", min(lo + _BLOCK_BYTES, end)) + 1
         bounds.append((lo, hi))
         lo = hi
-    # The blocks share nothing: on threads when processors are idle.
-    parts = each(bounds, lambda span: _block(b, windows, text, span[0], span[1], sep[0], width, cols))
-    if parts is None:
+    # The lines of each block first (a quick count), so that every block writes its rows
+    # straight into one array: no second copy of the numbers, no fresh pages for it.
+    counts = each(bounds, lambda span: int(np.count_nonzero(b[span[0]:span[1]] == 10)))
+    if not counts:
         return None
-    return np.concatenate(parts) if len(parts) > 1 else parts[0]
+    firsts = np.cumsum([0] + counts).tolist()
+    values = np.empty((firsts[-1], len(cols)))
+    # The blocks share nothing: on threads when processors are idle.
+    done = each(range(len(bounds)), lambda i: _block(b, windows, text, *bounds[i], sep[0], width, cols, allowed,
+                                                     values[firsts[i]:firsts[i + 1]]))
+    return None if done is None else values
 
 
-def _block(b: np.ndarray, windows: np.ndarray, text: bytes, lo: int, hi: int, sep: int, width: int,
-           cols: np.ndarray) -> np.ndarray | None:
-    """:func:`delimited_columns` for the whole lines in ``b[lo:hi]``."""
+def _block(b: np.ndarray, windows: np.ndarray, text: bytes | mmap.mmap, lo: int, hi: int, sep: int, width: int,
+           cols: np.ndarray, allowed: bytes, values: np.ndarray) -> bool | None:
+    """:func:`delimited_columns` for the whole lines in ``b[lo:hi]``, written into ``values``
+    (one row a line); None when the lines are not regular."""
+    # Only the bytes of numbers, the separator and newlines (one pass in C, a block at a time:
+    # it holds the interpreter lock, and another block's decoding goes on meanwhile).
+    if text[lo:hi].translate(None, allowed):
+        return None
     part = b[lo:hi]
-    cuts = np.flatnonzero(part == sep) + lo
-    n = int(np.count_nonzero(part == 10))
+    # Offsets in the block until the used fields are picked (a pass less over all separators).
+    cuts = np.flatnonzero(part == sep)
+    n = len(values)
     per = len(cuts) // n if n else 0
     if per == 0 or len(cuts) != n * per:
         return None
     grid = cuts.reshape(n, per)
     if per == width:   # a separator ends every line: the newlines are right after the last ones
         lines = grid[:, -1] + 1
-        if not (b[lines] == 10).all():
+        if not (part[lines] == 10).all():
             return None
     else:
-        lines = np.flatnonzero(part == 10) + lo
+        lines = np.flatnonzero(part == 10)
     starts = np.empty(n, np.intp)
-    starts[0], starts[1:] = lo, lines[:-1] + 1
+    starts[0], starts[1:] = 0, lines[:-1] + 1
     # Every line holds exactly ``per`` separators, all trailing or none.
     if not ((grid[:, 0] >= starts) & (grid[:, -1] < lines)).all():
         return None
@@ -164,15 +181,14 @@ def _block(b: np.ndarray, windows: np.ndarray, text: bytes, lo: int, hi: int, se
     if (per if trailing[0] else per + 1) != width or not (trailing == trailing[0]).all():
         return None
     # Field c lies between separators c - 1 and c (the line's start before the first, its end after the last).
-    s = grid[:, np.maximum(cols - 1, 0)] + 1
-    s[:, cols == 0] = starts[:, None]
-    e = grid[:, np.minimum(cols, per - 1)]
-    e[:, cols == per] = lines[:, None]
+    s = grid[:, np.maximum(cols - 1, 0)] + (lo + 1)
+    s[:, cols == 0] = starts[:, None] + lo
+    e = grid[:, np.minimum(cols, per - 1)] + lo
+    e[:, cols == per] = lines[:, None] + lo
     # The first bytes of the text have no 16-byte window before them: such fields go to float.
-    first = e < 16 if lo == 0 else None
+    first = e < 16 if lo < 16 else None
     # Columns of one character (tracking states) are read straight; the others are decoded.
     short = ((e - s) == 1).all(0)
-    values = np.empty(s.shape)
     odd = np.zeros(s.shape, bool)
     # Usually the one-character columns come last: slices then, not gathers.
     split = len(cols) - int(short.sum())
@@ -207,4 +223,4 @@ def _block(b: np.ndarray, windows: np.ndarray, text: bytes, lo: int, hi: int, se
             values[odd] = [float(text[a:z]) for a, z in zip(firsts, lasts)]
         except ValueError:
             return None
-    return values
+    return True

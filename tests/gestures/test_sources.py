@@ -286,3 +286,36 @@ def test_fourth_values_are_tracking_states_or_confidences():
 
     got = _state_conf(np.array([0, 1, 2, 0.3, 0.5, 0.9, 1.7, -0.2, np.nan, 7]))
     assert got.tolist() == [0.0, 0.5, 1.0, 0.3, 0.5, 0.9, 1.0, 0.0, 0.0, 1.0]
+
+
+def test_a_file_mapped_into_memory_reads_as_line_by_line(tmp_path, monkeypatch):
+    import mmap
+
+    from narrob_agent.gestures import sources
+
+    monkeypatch.setattr(sources, "_MAP_BYTES", 1)   # every file is mapped, not only those of a megabyte
+    frames = _frames(6)
+    rows = _kinect_rows(frames, KINECT2_JOINTS, {"Head": J.HEAD, "Neck": J.NECK, "ShoulderLeft": J.LEFT_SHOULDER,
+                                                 "ShoulderRight": J.RIGHT_SHOULDER, "SpineMid": J.TORSO})
+    header = ",".join(["time"] + [f"{j}_{c}" for j in KINECT2_JOINTS for c in "xyzs"]) + "\n"
+    body = "\n".join(",".join(str(v) for v in [89810293609 + 333333 * r[0]] + r[1:]) + "," for r in rows) + "\n"
+    path = tmp_path / "k2.csv"
+    for text in (body, header + body, "\ufeff" + header + body, "\ufeff" + body.rstrip("\n")):
+        path.write_text(text, encoding="utf-8")
+        assert isinstance(sources._file_bytes(path), mmap.mmap)
+        assert _same_both_ways(f"kinect2:{path}").frames_read == 6
+    # A letter in a column the map does not read still sends the file to the line-by-line reader.
+    lines = body.splitlines()
+    lines[4] = lines[4][:-4] + "x" + lines[4][-3:]
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(NarrobError, match=r"k2\.csv: line 5: value 100 .* is not a number"):
+        open_source(f"kinect2:{path}").arrays(joints=[J.HEAD])
+
+
+def test_the_frame_interval_median_is_numpys():
+    from narrob_agent.gestures.sources import _median
+
+    rng = np.random.default_rng(5)
+    for n in (1, 2, 3, 4, 31, 32, 1000):
+        values = rng.exponential(333333.0, n)
+        assert _median(values) == float(np.median(values))

@@ -54,7 +54,7 @@ def test_real_kinect_v2_recordings_read_as_the_line_by_line_reader_reads_them(sh
     files = sorted((shared_dir / "data" / "kinect2-labanotation").glob("*.csv"))
     assert files
     for path in files:
-        assert _regular_rows(path.read_bytes(), ",", 25, KINECT2_INDEX) is not None   # the quick path took it
+        assert _regular_rows(path.read_bytes(), 0, ",", 25, KINECT2_INDEX) is not None   # the quick path took it
         fast = open_source(f"kinect2:{path}", keep_untracked=True).arrays()
         slow = stack_frames(open_source(f"kinect2:{path}", keep_untracked=True))
         assert len(fast[0]) > 100 and all(np.array_equal(a, b) for a, b in zip(fast, slow)), path.name
