@@ -182,6 +182,7 @@ class LineOfBestFit:
         self._rejected: np.ndarray | None = None
         self._touched = False
         self.spikes_ = 0
+        self.stretches_ = (np.zeros(0, int), np.zeros(0, int))
         return self
 
     def clean(self, t_s: float, values: Sequence[float] | np.ndarray) -> np.ndarray:
@@ -213,7 +214,8 @@ class LineOfBestFit:
         Vectorised check first: where no sample strays from the line through the raw samples
         before it, streaming would replace nothing and the raw values are the answer; from
         each sample that does, the samples are cleaned one by one, exactly as streaming does,
-        until the window is raw again.
+        until the window is raw again. ``stretches_`` then holds where those runs began and
+        ended (first and one-past-last sample): outside them the window is raw.
         """
         times = np.asarray(times_s, dtype=float)
         vals = np.asarray(values, dtype=float).reshape(len(times), -1)
@@ -223,16 +225,17 @@ class LineOfBestFit:
             return vals.copy()
         starts = np.flatnonzero(self._jump_flags(times, vals))
         out = vals.copy()
-        if len(starts):
-            spikes = self._clean_stretches(times, vals, starts, out)
-        else:
-            spikes = 0
+        spikes, stretches = self._clean_stretches(times, vals, starts, out) if len(starts) else (0, self.stretches_)
         self.reset()
         self.spikes_ = spikes
+        self.stretches_ = stretches
         return out
 
-    def _clean_stretches(self, times: np.ndarray, vals: np.ndarray, starts: np.ndarray, out: np.ndarray) -> int:
-        """Streaming's cleaning from each flagged sample on, all stretches in step.
+    def _clean_stretches(self, times: np.ndarray, vals: np.ndarray, starts: np.ndarray,
+                         out: np.ndarray) -> tuple[int, tuple[np.ndarray, np.ndarray]]:
+        """Streaming's cleaning from each flagged sample on, all stretches in step; the spikes,
+        and the real stretches' first and one-past-last samples (outside them the window
+        holds raw samples and nothing is being rejected).
 
         Streaming from a flagged sample i (its window holds the k raw samples before it) goes
         on until k samples in a row pass untouched; from there the raw check is exact again and
@@ -278,7 +281,7 @@ class LineOfBestFit:
             keep = real[step_ids]
             out[step_at[keep]] = cleaned[keep]
             spikes_total += int(spikes[keep].sum())
-        return spikes_total
+        return spikes_total, (starts[real], ends[real])
 
     def _jump_flags(self, times: np.ndarray, vals: np.ndarray) -> np.ndarray:
         """(n,) True where a sample strays from the line through the raw samples before it."""

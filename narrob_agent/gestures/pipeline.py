@@ -9,6 +9,7 @@ finite and within Pepper's limits.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -237,17 +238,26 @@ class GesturePipeline:
         same positions and confidences, when the caller has it already (a source's arrays)."""
         if frames is not None:
             times_s, positions_m, quaternions, position_confidence, orientation_confidence = stack_frames(frames)
+        return self._run(times_s, positions_m, quaternions, position_confidence, orientation_confidence,
+                         part_validity).commands
+
+    def _run(self, times_s, positions_m, quaternions, position_confidence, orientation_confidence,
+             part_validity) -> _Trace:
+        """:meth:`run` on arrays, with what the stages leave behind (for :func:`_continues`)."""
         self.reset()
         positions_m = np.asarray(positions_m, dtype=float)
         times_s = np.asarray(times_s, dtype=float)
         validity = part_valid(positions_m, position_confidence) if part_validity is None \
             else np.asarray(part_validity, dtype=bool)
         usable = validity.all(-1) if self.despiker.spike_threshold is not None else np.zeros(len(positions_m), bool)
+        stretches = (np.zeros(0, int), np.zeros(0, int))
         if usable.any():  # only frames with every joint usable are despiked, as in streaming
             rows = np.flatnonzero(usable)
             every = len(rows) == len(positions_m)   # the usual file: no gathers of rows
             raw = (positions_m[:, _RUN] if every else positions_m[rows[:, None], _MAPPED[None, :]]).reshape(len(rows), -1)
             cleaned = self.despiker.clean_batch(times_s if every else times_s[rows], raw)
+            # In frames, not despiked rows: the frames from a stretch's first to its last row.
+            stretches = (rows[self.despiker.stretches_[0]], rows[self.despiker.stretches_[1] - 1] + 1)
             changed = np.flatnonzero((cleaned != raw).any(1))
             if len(changed):  # a few frames: the caller's array is left as it was
                 positions_m = positions_m.copy()
@@ -272,11 +282,63 @@ class GesturePipeline:
             smooth[anyone] = self.smoother.smooth(times_s[anyone], held[anyone])
         if self.mirror:
             smooth = mirror_angles(smooth)
-        return Commands(np.asarray(times_s, float), self.limiter.run(times_s, smooth), mapped.tracked)
+        commands = Commands(np.asarray(times_s, float), self.limiter.run(times_s, smooth), mapped.tracked)
+        return _Trace(commands, stretches, mapped.angles_rad, mapped.valid, held, np.asarray(anyone))
+
+
+@dataclass(frozen=True, eq=False)
+class _Trace:
+    """A batch run's commands and the stages' outputs that decide the state it ends in:
+    the despiker's stretches (first and one-past-last frame), the mapped angles and parts
+    valid, the held angles and the frames with anyone there."""
+
+    commands: Commands
+    stretches: tuple[np.ndarray, np.ndarray]
+    mapped: np.ndarray
+    valid: np.ndarray
+    held: np.ndarray
+    anyone: np.ndarray
 
 
 #: Frames written at once by :func:`map_to_jsonl` (a closed pipe is noticed early).
 MAP_BLOCK = 20_000
+#: Frames a file needs for :func:`map_to_jsonl` to run it as two halves side by side.
+SPLIT_FRAMES = 20_000
+#: Frames the second half is run from before its first (all tracked): enough for every
+#: stage to reach the state the first half ends in (the despiker's and smoother's windows
+#: are a handful of frames; an elbow's held yaw needs one bent frame).
+SEAM_FRAMES = 300
+
+
+def _seam(tracked: np.ndarray) -> int | None:
+    """The frame nearest the middle with :data:`SEAM_FRAMES` tracked frames before it (None: none)."""
+    n = len(tracked)
+    missing = np.concatenate([[0], np.cumsum(~tracked)])
+    at = np.arange(SEAM_FRAMES, n - SEAM_FRAMES)
+    ok = at[missing[at] == missing[at - SEAM_FRAMES]]
+    return int(ok[np.argmin(np.abs(ok - n // 2))]) if len(ok) else None
+
+
+def _continues(first: _Trace, second: _Trace, p: int, m: int, despiker_k: int, smoother_k: int) -> bool:
+    """Whether ``second`` (a run from frame ``m`` on) is, at some frame up to ``p``, in the
+    state ``first`` (a run of frames ``0..p-1``) is in there, so that its commands from that
+    frame on, and so from ``p`` on, are those of one run over everything.
+
+    Each stage's state is compared where it is decided: the despiker outside any stretch in
+    both (its window then holds the same raw samples), the elbows' held yaw and the parts'
+    held angles by the frame before, the smoother by its window of inputs, the limiter by
+    its last command. Tried from ``p`` back (a spike at one frame is passed at the next)."""
+    window = max(smoother_k - 1, 1)
+    for at in range(p, m + max(despiker_k, smoother_k), -1):
+        q = at - m
+        if all(((trace.stretches[0] >= here) | (trace.stretches[1] < here)).all()
+               and trace.valid[here - 1].all() and trace.anyone[here - smoother_k:here].all()
+               for trace, here in ((first, at), (second, q))) \
+                and np.array_equal(first.mapped[at - 1], second.mapped[q - 1], equal_nan=True) \
+                and np.array_equal(first.held[at - window:at], second.held[q - window:q], equal_nan=True) \
+                and np.array_equal(first.commands.angles_rad[at - 1], second.commands.angles_rad[q - 1]):
+            return True
+    return False
 
 
 def map_to_jsonl(source, pipeline: GesturePipeline, write) -> int:
@@ -295,8 +357,15 @@ def map_to_jsonl(source, pipeline: GesturePipeline, write) -> int:
         return count
     # Only the joints the pipeline reads: a text file's other columns are not converted.
     t, pos, quat, conf, oconf = source.arrays(joints=MAPPED_JOINTS)
-    commands = pipeline.run(times_s=t, positions_m=pos, quaternions=quat, position_confidence=conf,
-                            orientation_confidence=oconf, part_validity=getattr(source, "part_validity", None))
+    validity = getattr(source, "part_validity", None)
+    if validity is None:
+        validity = part_valid(pos, conf)
+    arrays = (t, pos, quat, conf, oconf, validity)
+    seam = _seam(np.asarray(validity.all(-1))) if len(t) >= SPLIT_FRAMES else None
+    if seam is not None and idle_processors() > 1:
+        _write_behind(write, _two_halves(pipeline, arrays, seam))
+        return len(t)
+    commands = pipeline._run(*arrays).commands
     starts = list(range(0, len(t), MAP_BLOCK))
     threads = idle_processors() if len(starts) > 1 else 1
     if threads == 1:
@@ -309,6 +378,49 @@ def map_to_jsonl(source, pipeline: GesturePipeline, write) -> int:
               for at in range(0, len(starts), threads))
     _write_behind(write, (data for group in groups for data in group))
     return len(t)
+
+
+def _two_halves(pipeline: GesturePipeline, arrays: tuple, p: int) -> Iterator[bytes]:
+    """The JSON lines of one run of ``pipeline`` over ``arrays`` (times, positions,
+    quaternions, both confidences, part validity), made as two halves side by side: frames
+    before ``p`` on this thread, frames from ``p`` on by a twin pipeline on another, which
+    starts :data:`SEAM_FRAMES` earlier. Each stage is causal, so the first half is exactly
+    the one run's; the second is kept when :func:`_continues` shows its state at ``p`` is
+    the first half's end state, else those frames are run again after the first half (a
+    few spikes or a straight arm across the seam: rare, and the result is the same)."""
+    import copy
+    import threading
+
+    m = p - SEAM_FRAMES
+    twin = copy.deepcopy(pipeline)
+    second: list = []
+
+    def run_second() -> None:
+        try:
+            trace = twin._run(*(a[m:] for a in arrays))
+            second.append((trace, [trace.commands.to_jsonl(lo, lo + MAP_BLOCK)
+                                   for lo in range(p - m, len(trace.commands.times_s), MAP_BLOCK)]))
+        except BaseException as exc:  # noqa: BLE001  (raised again in the caller's thread)
+            second.append(exc)
+
+    thread = threading.Thread(target=run_second, daemon=True)
+    thread.start()
+    try:
+        first = pipeline._run(*(a[:p] for a in arrays))
+        for lo in range(0, p, MAP_BLOCK):
+            yield first.commands.to_jsonl(lo, min(lo + MAP_BLOCK, p))
+    finally:
+        thread.join()
+    if isinstance(second[0], BaseException):
+        raise second[0]
+    trace, blocks = second[0]
+    if _continues(first, trace, p, m, pipeline.despiker.k, pipeline.smoother.k):
+        pipeline.limiter = twin.limiter   # the state one run would have left
+        yield from blocks
+        return
+    commands = pipeline._run(*arrays).commands
+    for lo in range(p, len(commands.times_s), MAP_BLOCK):
+        yield commands.to_jsonl(lo, lo + MAP_BLOCK)
 
 
 def _write_behind(write, blocks) -> None:

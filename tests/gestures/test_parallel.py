@@ -62,3 +62,58 @@ def test_map_on_idle_processors_writes_the_same_lines(tmp_path, monkeypatch):
                                      chunks.append) == 180
         outputs.append(b"".join(chunks))
     assert outputs[0].count(b"\n") == 180 and outputs[0] == outputs[1] == outputs[2]
+
+
+def _spiky_take():
+    """Three performers one after the other, 5 % spikes, and a second with nobody there."""
+    from narrob_agent.gestures.demo import performer_arrays
+
+    parts = [performer_arrays(name, duration_s=8.0, seed=i, spike_rate=0.05)
+             for i, name in enumerate(("wave", "point", "wave"))]
+    t = np.concatenate([p[0] + 8.0 * i for i, p in enumerate(parts)])
+    pos, quat, conf, oconf = (np.concatenate([p[j] for p in parts]) for j in (1, 2, 3, 4))
+    pos[300:330] = np.nan
+    return t, pos, quat, conf, oconf
+
+
+def test_a_second_half_is_kept_only_when_it_continues_the_first():
+    from narrob_agent.gestures import GesturePipeline, pipeline
+    from narrob_agent.gestures.skeleton import part_valid
+
+    t, pos, quat, conf, oconf = _spiky_take()
+    arrays = (t, pos, quat, conf, oconf, part_valid(pos, conf))
+    whole = GesturePipeline()._run(*arrays).commands.angles_rad
+    kept = refused = 0
+    for margin in (2, 8, 30, 60):          # short margins often leave a state behind
+        for p in range(70, len(t) - 10, 23):
+            m = p - margin
+            first = GesturePipeline()._run(*(a[:p] for a in arrays))
+            second = GesturePipeline()._run(*(a[m:] for a in arrays))
+            assert np.array_equal(first.commands.angles_rad, whole[:p])      # every stage is causal
+            if pipeline._continues(first, second, p, m, 5, 5):
+                kept += 1
+                assert np.array_equal(second.commands.angles_rad[margin:], whole[p:]), (margin, p)
+            else:
+                refused += 1
+    assert kept > 40 and refused > 20
+
+
+def test_map_in_two_halves_writes_what_one_run_writes(tmp_path, monkeypatch):
+    from narrob_agent.gestures import GesturePipeline, open_source, pipeline
+    from narrob_agent.gestures.skeleton import SkeletonFrame
+    from narrob_agent.gestures.sources import frame_to_json
+
+    t, pos, quat, conf, oconf = _spiky_take()
+    path = tmp_path / "take.jsonl"
+    path.write_text("".join(frame_to_json(SkeletonFrame(*f)) + "\n" for f in zip(t, pos, quat, conf, oconf)))
+    monkeypatch.setattr(pipeline, "SPLIT_FRAMES", 100)
+    monkeypatch.setattr(pipeline, "MAP_BLOCK", 64)
+    outputs = []
+    for threads, margin in ((1, 300), (2, 300), (2, 3)):   # one run; two halves; the second run again
+        monkeypatch.setattr(pipeline, "idle_processors", lambda threads=threads: threads)
+        monkeypatch.setattr(pipeline, "SEAM_FRAMES", margin)
+        chunks: list[bytes] = []
+        assert pipeline.map_to_jsonl(open_source(f"jsonl:{path}", keep_untracked=True), GesturePipeline(),
+                                     chunks.append) == len(t)
+        outputs.append(b"".join(chunks))
+    assert outputs[0].count(b"\n") == len(t) and outputs[0] == outputs[1] == outputs[2]
