@@ -9,6 +9,7 @@ finite and within Pepper's limits.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Iterator
 from dataclasses import dataclass
 
@@ -302,41 +303,50 @@ class _Trace:
 
 #: Frames written at once by :func:`map_to_jsonl` (a closed pipe is noticed early).
 MAP_BLOCK = 20_000
-#: Frames a file needs for :func:`map_to_jsonl` to run it as two halves side by side.
-SPLIT_FRAMES = 20_000
-#: Frames the second half is run from before its first (all tracked): enough for every
-#: stage to reach the state the first half ends in (the despiker's and smoother's windows
-#: are a handful of frames; an elbow's held yaw needs one bent frame).
+#: Frames of a piece of a long file: :func:`map_to_jsonl` runs the pipeline a piece at a
+#: time (each piece's arrays a few megabytes, kept in the processor's caches: a third
+#: quicker than whole-file arrays, and pieces run side by side on idle processors).
+PIECE_FRAMES = 8_000
+#: Frames a piece is run from before its first (all tracked): enough for every stage to
+#: reach the state the piece before ends in (the despiker's and smoother's windows are a
+#: handful of frames; an elbow's held yaw needs one bent frame).
 SEAM_FRAMES = 300
 
 
-def _seam(tracked: np.ndarray) -> int | None:
-    """The frame nearest the middle with :data:`SEAM_FRAMES` tracked frames before it (None: none)."""
+def _seams(tracked: np.ndarray) -> list[int]:
+    """Where pieces start: near every :data:`PIECE_FRAMES` frames, at a frame with
+    :data:`SEAM_FRAMES` tracked frames before it (a piece runs on when there is none)."""
     n = len(tracked)
     missing = np.concatenate([[0], np.cumsum(~tracked)])
     at = np.arange(SEAM_FRAMES, n - SEAM_FRAMES)
     ok = at[missing[at] == missing[at - SEAM_FRAMES]]
-    return int(ok[np.argmin(np.abs(ok - n // 2))]) if len(ok) else None
+    seams = [0]
+    for want in range(PIECE_FRAMES, n - PIECE_FRAMES // 2, PIECE_FRAMES):
+        near = int(np.searchsorted(ok, want))
+        if near < len(ok) and ok[near] >= seams[-1] + PIECE_FRAMES // 2:
+            seams.append(int(ok[near]))
+    return seams
 
 
-def _continues(first: _Trace, second: _Trace, p: int, m: int, despiker_k: int, smoother_k: int) -> bool:
-    """Whether ``second`` (a run from frame ``m`` on) is, at some frame up to ``p``, in the
-    state ``first`` (a run of frames ``0..p-1``) is in there, so that its commands from that
-    frame on, and so from ``p`` on, are those of one run over everything.
+def _continues(first: _Trace, f: int, second: _Trace, g: int, p: int, despiker_k: int, smoother_k: int) -> bool:
+    """Whether ``second`` (a run from frame ``g`` on) is, at some frame after its first few
+    and up to ``p``, in the state that ``first`` (a run from frame ``f`` on, one run's
+    from before that frame) is in there: then its commands from that frame on, and so
+    from ``p`` on, are one run's.
 
     Each stage's state is compared where it is decided: the despiker outside any stretch in
     both (its window then holds the same raw samples), the elbows' held yaw and the parts'
     held angles by the frame before, the smoother by its window of inputs, the limiter by
     its last command. Tried from ``p`` back (a spike at one frame is passed at the next)."""
     window = max(smoother_k - 1, 1)
-    for at in range(p, m + max(despiker_k, smoother_k), -1):
-        q = at - m
+    for at in range(p, max(f, g) + max(despiker_k, smoother_k), -1):
+        a, b = at - f, at - g
         if all(((trace.stretches[0] >= here) | (trace.stretches[1] < here)).all()
                and trace.valid[here - 1].all() and trace.anyone[here - smoother_k:here].all()
-               for trace, here in ((first, at), (second, q))) \
-                and np.array_equal(first.mapped[at - 1], second.mapped[q - 1], equal_nan=True) \
-                and np.array_equal(first.held[at - window:at], second.held[q - window:q], equal_nan=True) \
-                and np.array_equal(first.commands.angles_rad[at - 1], second.commands.angles_rad[q - 1]):
+               for trace, here in ((first, a), (second, b))) \
+                and np.array_equal(first.mapped[a - 1], second.mapped[b - 1], equal_nan=True) \
+                and np.array_equal(first.held[a - window:a], second.held[b - window:b], equal_nan=True) \
+                and np.array_equal(first.commands.angles_rad[a - 1], second.commands.angles_rad[b - 1]):
             return True
     return False
 
@@ -361,9 +371,9 @@ def map_to_jsonl(source, pipeline: GesturePipeline, write) -> int:
     if validity is None:
         validity = part_valid(pos, conf)
     arrays = (t, pos, quat, conf, oconf, validity)
-    seam = _seam(np.asarray(validity.all(-1))) if len(t) >= SPLIT_FRAMES else None
-    if seam is not None and idle_processors() > 1:
-        _write_behind(write, _two_halves(pipeline, arrays, seam))
+    seams = _seams(np.asarray(validity.all(-1)))
+    if len(seams) > 1:
+        _write_behind(write, _in_pieces(pipeline, arrays, seams))
         return len(t)
     commands = pipeline._run(*arrays).commands
     starts = list(range(0, len(t), MAP_BLOCK))
@@ -380,47 +390,49 @@ def map_to_jsonl(source, pipeline: GesturePipeline, write) -> int:
     return len(t)
 
 
-def _two_halves(pipeline: GesturePipeline, arrays: tuple, p: int) -> Iterator[bytes]:
+def _in_pieces(pipeline: GesturePipeline, arrays: tuple, seams: list[int]) -> Iterator[bytes]:
     """The JSON lines of one run of ``pipeline`` over ``arrays`` (times, positions,
-    quaternions, both confidences, part validity), made as two halves side by side: frames
-    before ``p`` on this thread, frames from ``p`` on by a twin pipeline on another, which
-    starts :data:`SEAM_FRAMES` earlier. Each stage is causal, so the first half is exactly
-    the one run's; the second is kept when :func:`_continues` shows its state at ``p`` is
-    the first half's end state, else those frames are run again after the first half (a
-    few spikes or a straight arm across the seam: rare, and the result is the same)."""
-    import copy
-    import threading
+    quaternions, both confidences, part validity), made a piece at a time from each of
+    ``seams`` (the first 0), side by side on the idle processors: each piece on a twin of
+    the pipeline, from :data:`SEAM_FRAMES` before its start. Every stage is causal, so the
+    first piece is exactly the one run's; a later one is kept when :func:`_continues` shows
+    that its state matches the piece before's, else it is run again from further back,
+    then from the start (a few spikes or a straight arm across a seam: rare, and the
+    result is the same either way)."""
+    from concurrent.futures import ThreadPoolExecutor
 
-    m = p - SEAM_FRAMES
-    twin = copy.deepcopy(pipeline)
-    second: list = []
+    n = len(arrays[0])
+    ends = seams[1:] + [n]
+    ks = (pipeline.despiker.k, pipeline.smoother.k)
 
-    def run_second() -> None:
-        try:
-            trace = twin._run(*(a[m:] for a in arrays))
-            second.append((trace, [trace.commands.to_jsonl(lo, lo + MAP_BLOCK)
-                                   for lo in range(p - m, len(trace.commands.times_s), MAP_BLOCK)]))
-        except BaseException as exc:  # noqa: BLE001  (raised again in the caller's thread)
-            second.append(exc)
+    limiters: dict[int, Limiter] = {}
 
-    thread = threading.Thread(target=run_second, daemon=True)
-    thread.start()
-    try:
-        first = pipeline._run(*(a[:p] for a in arrays))
-        for lo in range(0, p, MAP_BLOCK):
-            yield first.commands.to_jsonl(lo, min(lo + MAP_BLOCK, p))
-    finally:
-        thread.join()
-    if isinstance(second[0], BaseException):
-        raise second[0]
-    trace, blocks = second[0]
-    if _continues(first, trace, p, m, pipeline.despiker.k, pipeline.smoother.k):
-        pipeline.limiter = twin.limiter   # the state one run would have left
-        yield from blocks
-        return
-    commands = pipeline._run(*arrays).commands
-    for lo in range(p, len(commands.times_s), MAP_BLOCK):
-        yield commands.to_jsonl(lo, lo + MAP_BLOCK)
+    def run(start: int, end: int) -> _Trace:
+        twin = copy.deepcopy(pipeline)
+        trace = twin._run(*(a[start:end] for a in arrays))
+        limiters[end] = twin.limiter   # the last piece's is the state one run leaves
+        return trace
+
+    def piece(i: int) -> tuple[int, _Trace, list[bytes]]:
+        start = max(seams[i] - SEAM_FRAMES, 0) if i else 0
+        trace = run(start, ends[i])
+        return start, trace, [trace.commands.to_jsonl(lo, lo + MAP_BLOCK)
+                              for lo in range(seams[i] - start, ends[i] - start, MAP_BLOCK)]
+
+    before: tuple[int, _Trace] | None = None
+    with ThreadPoolExecutor(max_workers=idle_processors()) as pool:
+        for i, (start, trace, blocks) in enumerate(pool.map(piece, range(len(seams)))):
+            p = seams[i]
+            if before is not None and not _continues(before[1], before[0], trace, start, p, *ks):
+                start = max(p - 8 * SEAM_FRAMES, before[0])
+                trace = run(start, ends[i])
+                if not _continues(before[1], before[0], trace, start, p, *ks):
+                    start, trace = 0, run(0, ends[i])
+                blocks = [trace.commands.to_jsonl(lo, lo + MAP_BLOCK)
+                          for lo in range(p - start, ends[i] - start, MAP_BLOCK)]
+            yield from blocks
+            before = (start, trace)
+    pipeline.limiter = limiters[n]
 
 
 def _write_behind(write, blocks) -> None:

@@ -90,7 +90,7 @@ def test_a_second_half_is_kept_only_when_it_continues_the_first():
             first = GesturePipeline()._run(*(a[:p] for a in arrays))
             second = GesturePipeline()._run(*(a[m:] for a in arrays))
             assert np.array_equal(first.commands.angles_rad, whole[:p])      # every stage is causal
-            if pipeline._continues(first, second, p, m, 5, 5):
+            if pipeline._continues(first, 0, second, m, p, 5, 5):
                 kept += 1
                 assert np.array_equal(second.commands.angles_rad[margin:], whole[p:]), (margin, p)
             else:
@@ -98,7 +98,7 @@ def test_a_second_half_is_kept_only_when_it_continues_the_first():
     assert kept > 40 and refused > 20
 
 
-def test_map_in_two_halves_writes_what_one_run_writes(tmp_path, monkeypatch):
+def test_map_in_pieces_writes_what_one_run_writes(tmp_path, monkeypatch):
     from narrob_agent.gestures import GesturePipeline, open_source, pipeline
     from narrob_agent.gestures.skeleton import SkeletonFrame
     from narrob_agent.gestures.sources import frame_to_json
@@ -106,14 +106,21 @@ def test_map_in_two_halves_writes_what_one_run_writes(tmp_path, monkeypatch):
     t, pos, quat, conf, oconf = _spiky_take()
     path = tmp_path / "take.jsonl"
     path.write_text("".join(frame_to_json(SkeletonFrame(*f)) + "\n" for f in zip(t, pos, quat, conf, oconf)))
-    monkeypatch.setattr(pipeline, "SPLIT_FRAMES", 100)
     monkeypatch.setattr(pipeline, "MAP_BLOCK", 64)
-    outputs = []
-    for threads, margin in ((1, 300), (2, 300), (2, 3)):   # one run; two halves; the second run again
+    checks: list[bool] = []
+    continues = pipeline._continues
+    monkeypatch.setattr(pipeline, "_continues", lambda *args: checks.append(continues(*args)) or checks[-1])
+    outputs, told = [], []
+    # One run; pieces on one thread and on two; pieces run again (a margin too short to tell).
+    for threads, piece, margin in ((1, 10_000, 300), (1, 150, 60), (2, 150, 60), (2, 150, 3)):
         monkeypatch.setattr(pipeline, "idle_processors", lambda threads=threads: threads)
+        monkeypatch.setattr(pipeline, "PIECE_FRAMES", piece)
         monkeypatch.setattr(pipeline, "SEAM_FRAMES", margin)
         chunks: list[bytes] = []
+        checks.clear()
         assert pipeline.map_to_jsonl(open_source(f"jsonl:{path}", keep_untracked=True), GesturePipeline(),
                                      chunks.append) == len(t)
         outputs.append(b"".join(chunks))
-    assert outputs[0].count(b"\n") == len(t) and outputs[0] == outputs[1] == outputs[2]
+        told.append((checks.count(True), checks.count(False)))
+    assert outputs[0].count(b"\n") == len(t) and outputs[0] == outputs[1] == outputs[2] == outputs[3]
+    assert told[0] == (0, 0) and told[1][0] >= 3 and told[3][1] >= 3    # the pieces were checked, some refused
