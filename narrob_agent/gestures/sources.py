@@ -667,19 +667,27 @@ def _kinect_arrays(path: Path, sep: str | None, joints: int, index: np.ndarray, 
         if not _is_header(fields, counts_ok):
             return None
         start = first_end + 1 if first_end >= 0 else len(data)   # a header (only ever the first line)
-    rows = _regular_rows(data, start, sep, joints, index)
+    k = len(picked)
+    # Joints 0..k-1 (the pipeline's are 0..8) lead the positions: the number reader leaves
+    # room after them, and the positions are a view of its rows (no 40 MB copy).
+    leading = bool(np.array_equal(picked, np.arange(k)))
+    rows = _regular_rows(data, start, sep, joints, index, pad=leading)
     if rows is None:
         rows = _loadtxt_rows(data[start:], sep, joints, index)
-    if rows is None or not len(rows) or not np.isfinite(rows[:, 0]).all():
+    # Columns: the joints' tracking states (if the file has them), the time, their x y z
+    # (then NaN up to 15 joints, when padded).
+    states_in = rows is not None and rows.shape[1] in (k + 46, 1 + 4 * k)
+    ns = k if states_in else 0
+    if rows is None or not len(rows) or not np.isfinite(rows[:, ns]).all():
         return None
-    n, k = len(rows), len(picked)
-    # Columns: the time, x y z of the joints read, then their tracking states (if any).
-    times = rows[:, 0].copy()
-    read = rows[:, 1:1 + 3 * k].reshape(n, k, 3)
-    states = _state_conf(rows[:, 1 + 3 * k:]) if rows.shape[1] == 1 + 4 * k else np.ones((n, k))
-    if k == 15:
-        pos, conf = read, states
+    n = len(rows)
+    times = rows[:, ns].copy()
+    states = _state_conf(rows[:, :ns]) if ns else np.ones((n, k))
+    if rows.shape[1] == ns + 46:    # the positions as they are laid out in the rows
+        pos = rows[:, ns + 1:].reshape(n, 15, 3)
+        conf = states if k == 15 else np.concatenate([states, np.zeros((n, 15 - k))], 1)
     else:
+        read = rows[:, ns + 1:].reshape(n, k, 3)
         # Each value written once: the joints read from the file, NaN (confidence 0) for the others.
         pos, conf = np.empty((n, 15, 3)), np.empty((n, 15))
         lead = int(picked[0])
@@ -716,25 +724,30 @@ def _file_bytes(path: Path) -> bytes | mmap.mmap:
 
 
 def _columns(joints: int, index: np.ndarray, width: int) -> list[int] | None:
-    """The time's and the ``index`` joints' columns of a line of ``width`` values (None: not a frame)."""
+    """The columns of a line of ``width`` values that are read, in the order the rows hold
+    them: the ``index`` joints' tracking states (if the file has them), the time, their
+    x y z (None: not a frame)."""
     if width not in (1 + joints * 4, 1 + joints * 3):
         return None
     per = 4 if width == 1 + joints * 4 else 3
     states = [1 + int(k) * per + 3 for k in index] if per == 4 else []
-    return [0] + [1 + int(k) * per + c for k in index for c in range(3)] + states
+    return states + [0] + [1 + int(k) * per + c for k in index for c in range(3)]
 
 
 def _regular_rows(data: bytes | mmap.mmap, start: int, sep: str | None, joints: int,
-                  index: np.ndarray) -> np.ndarray | None:
+                  index: np.ndarray, pad: bool = False) -> np.ndarray | None:
     """The used columns of the lines from ``data[start]`` on when every line has the same
     fields, one separator between them (a comma, or for whitespace one space):
-    :func:`~narrob_agent.gestures.textnum.delimited_columns`, the quick path; None for anything else."""
+    :func:`~narrob_agent.gestures.textnum.delimited_columns`, the quick path; None for anything else.
+    With ``pad`` the rows go on with NaN up to x y z for all 15 joints."""
     cut = b"," if sep else b" "
     end = data.find(b"\n", start, start + (1 << 16))
     first = data[start:end if end >= 0 else start + (1 << 16)]
     width = first.count(cut) + (0 if first.endswith(cut) else 1)
     columns = _columns(joints, index, width)
-    return None if columns is None else delimited_columns(data, cut, columns, width, start)
+    if columns is None:
+        return None
+    return delimited_columns(data, cut, columns, width, start, len(columns) + 3 * (15 - len(index)) if pad else None)
 
 
 def _loadtxt_rows(data: bytes, sep: str | None, joints: int, index: np.ndarray) -> np.ndarray | None:

@@ -108,13 +108,15 @@ def _decode(b: np.ndarray, windows: np.ndarray, start: np.ndarray, end: np.ndarr
 
 
 def delimited_columns(data: bytes | mmap.mmap, sep: bytes, columns: list[int], width: int,
-                      start: int = 0) -> np.ndarray | None:
+                      start: int = 0, row_width: int | None = None) -> np.ndarray | None:
     """The ``columns`` of every line of ``data[start:]`` (text of ``width`` numbers a line
     separated by ``sep``, an optional trailing separator), as an (n lines, len(columns))
     array; None when the text is not that regular (the caller reads it another way).
 
     ``data`` may be a file mapped into memory; from ``start`` it must not hold a header
-    (that is the caller's to skip); blank lines at its end are allowed.
+    (that is the caller's to skip); blank lines at its end are allowed. With ``row_width``
+    each row has that many values, the columns' followed by NaN (room the caller lays its
+    own arrays in: they are then views, not copies).
     """
     end = len(data)
     while end > start and data[end - 1] in b" \t\r\n":
@@ -143,7 +145,7 @@ def delimited_columns(data: bytes | mmap.mmap, sep: bytes, columns: list[int], w
     if not counts:
         return None
     firsts = np.cumsum([0] + counts).tolist()
-    values = np.empty((firsts[-1], len(cols)))
+    values = np.empty((firsts[-1], max(row_width or 0, len(cols))))
     # The blocks share nothing: on threads when processors are idle.
     done = each(range(len(bounds)), lambda i: _block(b, windows, text, *bounds[i], sep[0], width, cols, allowed,
                                                      values[firsts[i]:firsts[i + 1]]))
@@ -190,14 +192,20 @@ def _block(b: np.ndarray, windows: np.ndarray, text: bytes | mmap.mmap, lo: int,
     # Columns of one character (tracking states) are read straight; the others are decoded.
     short = ((e - s) == 1).all(0)
     odd = np.zeros(s.shape, bool)
-    # Usually the one-character columns come last: slices then, not gathers.
-    split = len(cols) - int(short.sum())
+    if values.shape[1] > len(cols):
+        values[:, len(cols):] = np.nan
+    # Usually the one-character columns come first or last: slices then, not gathers.
+    count = int(short.sum())
+    split = len(cols) - count
+    general: slice | np.ndarray
+    single: slice | np.ndarray
     if short[split:].all():
-        general: slice | np.ndarray = slice(0, split)
-        single: slice | np.ndarray = slice(split, None)
+        general, single = slice(0, split), slice(split, len(cols))
+    elif short[:count].all():
+        general, single = slice(count, len(cols)), slice(0, count)
     else:
-        general, single = ~short, short
-    if split < len(cols):
+        general, single = np.flatnonzero(~short), np.flatnonzero(short)
+    if count:
         digit = b[s[:, single]] - np.uint8(48)
         values[:, single] = digit
         odd[:, single] = digit > 9
@@ -220,7 +228,7 @@ def _block(b: np.ndarray, windows: np.ndarray, text: bytes | mmap.mmap, lo: int,
         if any(a >= z for a, z in zip(firsts, lasts)):
             return None
         try:
-            values[odd] = [float(text[a:z]) for a, z in zip(firsts, lasts)]
+            values[:, :len(cols)][odd] = [float(text[a:z]) for a, z in zip(firsts, lasts)]
         except ValueError:
             return None
     return True

@@ -73,3 +73,11 @@ def test_many_blocks_read_on_threads_give_the_same_values(monkeypatch):
     lines = text.splitlines(keepends=True)
     for at in (1, len(lines) // 2, len(lines) - 1):   # one bad line anywhere: the whole text is declined
         assert delimited_columns(b"".join(lines[:at] + [b"1,2,3-,4,5,\n"] + lines[at + 1:]), b",", [2], 5) is None
+
+
+def test_rows_can_leave_room_after_the_columns():
+    text = b"2,10.5,1,-3.25\n0,11.5,2,4\n"
+    got = delimited_columns(text, b",", [0, 2, 1, 3], 4, row_width=6)      # one-character columns first
+    assert got.shape == (2, 6) and got[:, :4].tolist() == [[2, 1, 10.5, -3.25], [0, 2, 11.5, 4]]
+    assert np.isnan(got[:, 4:]).all()
+    assert delimited_columns(text, b",", [1, 0, 3, 2], 4).tolist() == [[10.5, 2, -3.25, 1], [11.5, 0, 4, 2]]
