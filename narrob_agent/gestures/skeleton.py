@@ -92,8 +92,15 @@ def joint_valid(positions_m: np.ndarray, confidence: np.ndarray | None = None,
 def part_valid(positions_m: np.ndarray, confidence: np.ndarray | None = None,
                min_confidence: float = MIN_CONFIDENCE) -> np.ndarray:
     """(n, 3) usability of the left arm, right arm and head of a batch."""
-    valid = joint_valid(positions_m, confidence, min_confidence)
+    # Only the parts' joints (the first nine: a slice) are checked; the legs never count.
+    pos = np.asarray(positions_m, dtype=float)[:, :_PARTS_END]
+    conf = None if confidence is None else np.asarray(confidence, dtype=float)[:, :_PARTS_END]
+    valid = joint_valid(pos, conf, min_confidence)
     return np.stack([valid[:, list(js)].all(-1) for js in PART_JOINTS.values()], -1)
+
+
+#: One past the highest joint any part uses.
+_PARTS_END = 1 + max(int(j) for js in PART_JOINTS.values() for j in js)
 
 
 def stack_frames(frames) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
