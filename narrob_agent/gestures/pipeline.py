@@ -420,7 +420,8 @@ def _in_pieces(pipeline: GesturePipeline, arrays: tuple, seams: list[int]) -> It
                               for lo in range(seams[i] - start, ends[i] - start, MAP_BLOCK)]
 
     before: tuple[int, _Trace] | None = None
-    with ThreadPoolExecutor(max_workers=idle_processors()) as pool:
+    pool = ThreadPoolExecutor(max_workers=idle_processors())
+    try:
         for i, (start, trace, blocks) in enumerate(pool.map(piece, range(len(seams)))):
             p = seams[i]
             if before is not None and not _continues(before[1], before[0], trace, start, p, *ks):
@@ -432,6 +433,8 @@ def _in_pieces(pipeline: GesturePipeline, arrays: tuple, seams: list[int]) -> It
                           for lo in range(p - start, ends[i] - start, MAP_BLOCK)]
             yield from blocks
             before = (start, trace)
+    finally:   # a reader gone (``narrob map ... | head``): the pieces not started are dropped
+        pool.shutdown(cancel_futures=True)
     pipeline.limiter = limiters[n]
 
 
