@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import os
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Generator, Sequence
 from typing import TypeVar
 
-__all__ = ["each", "idle_processors"]
+__all__ = ["each", "each_in_order", "idle_processors"]
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -69,3 +69,48 @@ def each(items: Sequence[T], work: Callable[[T], R | None], threads: int | None 
         if exc is not None:
             raise exc
     return None if failed else [got for got in out if got is not None]
+
+
+def each_in_order(items: Sequence[T], work: Callable[[T], R], threads: int | None = None) -> Generator[R, None, None]:
+    """``work(item)`` of every item on ``threads`` threads (default: the idle processors),
+    yielded in order, each as soon as it and those before it are done: the caller uses the
+    first while the next are made. Closing the generator early (a reader gone) drops the
+    items not started; an exception in a thread is raised here, in its place in the order."""
+    count = max(1, min(idle_processors() if threads is None else threads, len(items)))
+    results: dict[int, R] = {}
+    failed: dict[int, BaseException] = {}
+    ready = threading.Condition()
+    order = iter(range(len(items)))     # shared: each item is taken once
+    stopped = threading.Event()
+
+    def run() -> None:
+        for i in order:
+            if stopped.is_set():
+                return
+            try:
+                got = work(items[i])
+            except BaseException as exc:  # noqa: BLE001  (raised again in the caller's thread)
+                with ready:
+                    failed[i] = exc
+                    ready.notify_all()
+                return
+            with ready:
+                results[i] = got
+                ready.notify_all()
+
+    workers = [threading.Thread(target=run, daemon=True) for _ in range(count)]
+    for thread in workers:
+        thread.start()
+    try:
+        for i in range(len(items)):
+            with ready:
+                while i not in results and i not in failed:
+                    ready.wait()
+                if i in failed:
+                    raise failed[i]
+                value = results.pop(i)
+            yield value
+    finally:
+        stopped.set()
+        for thread in workers:
+            thread.join()

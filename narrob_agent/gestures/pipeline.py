@@ -17,7 +17,7 @@ import numpy as np
 
 from narrob_agent.gestures.filters import Limiter, LineOfBestFit
 from narrob_agent.gestures.mapping import SkeletonMapper, mirror_angles
-from narrob_agent.gestures.parallel import each, idle_processors
+from narrob_agent.gestures.parallel import each, each_in_order, idle_processors
 from narrob_agent.gestures.records import RECORD_JOINTS
 from narrob_agent.gestures.skeleton import MIN_CONFIDENCE, PART_JOINTS, SkeletonFrame, part_valid, stack_frames
 from narrob_agent.robot.joints import REST_POSE
@@ -399,8 +399,6 @@ def _in_pieces(pipeline: GesturePipeline, arrays: tuple, seams: list[int]) -> It
     that its state matches the piece before's, else it is run again from further back,
     then from the start (a few spikes or a straight arm across a seam: rare, and the
     result is the same either way)."""
-    from concurrent.futures import ThreadPoolExecutor
-
     n = len(arrays[0])
     ends = seams[1:] + [n]
     ks = (pipeline.despiker.k, pipeline.smoother.k)
@@ -420,9 +418,9 @@ def _in_pieces(pipeline: GesturePipeline, arrays: tuple, seams: list[int]) -> It
                               for lo in range(seams[i] - start, ends[i] - start, MAP_BLOCK)]
 
     before: tuple[int, _Trace] | None = None
-    pool = ThreadPoolExecutor(max_workers=idle_processors())
+    pieces = each_in_order(range(len(seams)), piece)
     try:
-        for i, (start, trace, blocks) in enumerate(pool.map(piece, range(len(seams)))):
+        for i, (start, trace, blocks) in enumerate(pieces):
             p = seams[i]
             if before is not None and not _continues(before[1], before[0], trace, start, p, *ks):
                 start = max(p - 8 * SEAM_FRAMES, before[0])
@@ -434,7 +432,7 @@ def _in_pieces(pipeline: GesturePipeline, arrays: tuple, seams: list[int]) -> It
             yield from blocks
             before = (start, trace)
     finally:   # a reader gone (``narrob map ... | head``): the pieces not started are dropped
-        pool.shutdown(cancel_futures=True)
+        pieces.close()
     pipeline.limiter = limiters[n]
 
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from narrob_agent.gestures.parallel import each, idle_processors
+from narrob_agent.gestures.parallel import each, each_in_order, idle_processors
 
 
 def test_each_keeps_the_order_and_the_answers_on_any_number_of_threads():
@@ -12,6 +12,40 @@ def test_each_keeps_the_order_and_the_answers_on_any_number_of_threads():
     for threads in (1, 2, 4):
         assert each(items, lambda i: float(np.sqrt(np.arange(5000) * i).sum()), threads) == want
     assert 1 <= idle_processors() <= 4
+
+
+def test_in_order_as_they_are_done_an_error_in_its_place_and_an_early_close_drops_the_rest():
+    import threading
+    import time
+
+    started: list[int] = []
+    lock = threading.Lock()
+
+    def work(i: int) -> int:
+        with lock:
+            started.append(i)
+        time.sleep(0.002 * (i % 3))   # finished out of order
+        if i == 7:
+            raise ValueError("item 7")
+        return i * i
+
+    for threads in (1, 2, 3):
+        got = []
+        with pytest.raises(ValueError, match="item 7"):
+            for value in each_in_order(list(range(20)), work, threads):
+                got.append(value)
+        assert got == [i * i for i in range(7)]
+    started.clear()
+
+    def slow(i: int) -> int:
+        started.append(i)
+        time.sleep(0.005)
+        return i
+
+    pieces = each_in_order(list(range(200)), slow, 2)
+    assert [next(pieces), next(pieces)] == [0, 1]
+    pieces.close()
+    assert len(started) < 100      # the items not started were dropped (200 would take a second)
 
 
 def test_a_declined_item_or_an_error_in_a_thread_reaches_the_caller():
