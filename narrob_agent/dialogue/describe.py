@@ -71,6 +71,15 @@ _NAME_FRAMES = (
 )
 
 
+#: Modifiers that say a person's age.
+_AGE_OF_MODIFIER = {"old": "old", "elderly": "old", "aged": "old", "ancient": "old", "young": "young",
+                    "little": "young", "small": "young", "tiny": "young", "baby": "young", "youthful": "young"}
+#: "does Mira have a brother", "has Sam got a mum", a learner's "Mira have brother?": asked
+#: as "who is Mira's brother" (a relation found, or nobody).
+_HAVE_RELATIVE = re.compile(r"^(?:(?:does|did|has) )?(?P<owner>[a-z]+(?: [a-z]+)?) (?:have|has|had|got|have got|"
+                            r"has got) (?:a |an |any )?(?P<rel>[a-z]+?)s?\??$")
+
+
 @dataclass(frozen=True)
 class _Features:
     entry: Entry
@@ -206,6 +215,46 @@ class Describer:
             found = frozenset().union(*(self._closure(s) for s in self._syn(word, "n")[:2]))
             self._ups[word] = found
         return found
+
+    def _age_of_word(self, word: str) -> str:
+        """ "young" or "old" when a noun says it ("boy", "kitten": "a young ...";
+        "grandmother": a grandparent), else ""."""
+        up = {s.name().split(".")[0] for s in self._up(word)}
+        if up & {"grandparent", "old_person"}:
+            return "old"
+        for s in self._syn(word, "n")[:1]:
+            gloss = set(_tokens(s.definition()))
+            if gloss & {"young", "youthful", "child", "juvenile"} and not gloss & {"offspring"}:
+                return "young"
+            if gloss & {"old", "elderly"}:
+                return "old"
+        return ""
+
+    def _age(self, f: _Features) -> str:
+        """What is known of an entity's age: said of it ("old King Aldric", "a small girl"),
+        else what its kinds say."""
+        return self._age_known(f, 2)
+
+    def _age_known(self, f: _Features, depth: int) -> str:
+        said = {w for w in f.words if w in _AGE_OF_MODIFIER}
+        if said:
+            return _AGE_OF_MODIFIER[sorted(said)[0]]
+        for k in f.kinds:
+            age = self._age_of_word(k)
+            if age:
+                return age
+        # From its relatives: the child of someone old is young ("the king's daughter"), the
+        # spouse of someone old is old.
+        for owner, rel in f.relations if depth else ():
+            kin = self._kin(rel)
+            if kin not in ("child", "grandchild", "spouse"):
+                continue
+            for g in self.features:
+                if g is not f and g.entry.story == f.entry.story and self._refers(owner, g):
+                    age = self._age_known(g, depth - 1)
+                    if age == "old":
+                        return "young" if kin != "spouse" else "old"
+        return ""
 
     def _is_person(self, word: str) -> bool:
         person = self._syn("person", "n")[:1]
@@ -388,9 +437,11 @@ class Describer:
         return found[0] if len(found) == 1 else None
 
     def _relation_rewrite(self, words: list[str], lexicon: Lexicon, memory: Mapping[str, str],
-                          story_of: Callable[[list[str]], str | None]) -> list[str] | None:
+                          story_of: Callable[[list[str]], str | None]) -> list[str] | str | None:
         """``words`` with one entity named by its relation to another ("rowan's father",
-        "her dad", "the father of mira", "miras dad") replaced by its label, or None."""
+        "her dad", "the father of mira", "miras dad") replaced by its label, or None; a
+        kinship nobody has ("Mira's brother") as ``no relative REL of OWNER``."""
+        missing = None
         for i, w in enumerate(words):
             if i + 1 >= len(words):
                 break
@@ -427,12 +478,14 @@ class Describer:
             if owner is None or rel in _STOP or not self._noun(rel):
                 continue
             entry = self.related(owner, rel)
+            if entry is None and missing is None and self._kin(rel) and not rel.endswith("s"):
+                missing = f"no relative {rel} of {owner.label}"
             if entry is not None:
                 if start > 0 and words[start - 1] in _DET:
                     start -= 1  # "the king's daughter": the whole phrase
                 tail = words[end - 1][len(words[end - 1].rstrip("?,.!")):] if end <= len(words) else ""
                 return [*words[:start], entry.label + tail, *words[end:]]
-        return None
+        return missing
 
     # -- finding ----------------------------------------------------------------------------
     def find(self, phrase: str, memory: Mapping[str, str], story_of: Callable[[list[str]], str | None]) -> Entry | None:
@@ -488,11 +541,25 @@ class Describer:
         # A modifier tells apart only the entities the head fits: "old" said of the king and
         # the owl does not exclude the grandmother from "the old woman".
         said_of = {w for w in others if any(_stem(w) in g.words for g, _fit in fits)}
+        head_age = self._age_of_word(head)
         for f, fit in fits:
             score = 2 * fit
+            age = self._age(f)
+            if head_age and age and head_age != age:
+                continue  # "the boy" is not the old cobbler
             if not story and last_story and f.entry.story == last_story:
                 score += 0.75  # the story being talked about ("the old lady" while on the kitten tale)
             for w in others:
+                said_age = _AGE_OF_MODIFIER.get(w, "")
+                if said_age and f.person:
+                    # An age said of a person: it must fit what is known of its age, and a
+                    # person who only loosely fits the head needs it said ("the old lady" is
+                    # not the princess).
+                    if age == said_age:
+                        score += 1.0
+                        continue
+                    if age or fit < 0.95:
+                        break
                 if self._similar(w, f.words) or _stem(w) in f.title:
                     score += 1.0
                 elif w in pre and (w in said_of or f.modifiers - set(pre)):
@@ -520,7 +587,10 @@ class Describer:
         when nothing is described (or the phrase already names something the lexicon knows)."""
         low = " ".join(text.lower().replace("\u2019", "'").split())
         low = re.sub(r"[!.,]+$", "", low)
+        low = _HAVE_RELATIVE.sub(lambda m: f"who is {m.group('owner')}'s {m.group('rel')}", low)
         related = self._relation_rewrite(low.split(), lexicon, memory, story_of)
+        if isinstance(related, str):
+            return related  # "how old is Mira's brother": she has none
         if related is not None:
             # "who is rowan's father?" -> "who is King Aldric?"; a name asked of it as below.
             low = " ".join(related)

@@ -14,6 +14,7 @@ import logging
 import re
 from collections.abc import Callable
 
+from narrob_agent.dialogue.storyqa import states_cause
 from narrob_agent.errors import NarrobError
 
 log = logging.getLogger(__name__)
@@ -56,7 +57,25 @@ QUERIES: dict[str, tuple[str, ...]] = {
     "label_taken": ("label", "gesture"),
     "has_label": ("label", "gesture"),
     "new_gesture_name": ("label",),
+    # A character's age and trade, from what the story and the ontology say of it.
+    "character_age": ("text",),
+    "character_role": ("text", "asked"),
 }
+
+_VALENCE: dict[str, float] = {}
+
+
+def _valence(word: str) -> float:
+    """A word's feeling (VADER's lexicon valence, -4..4; 0 for a word that is no feeling)."""
+    if not _VALENCE:
+        try:
+            from vaderSentiment.vaderSentiment import SentimentIntensityAnalyzer
+        except ImportError:  # no lexicon: no word is a feeling
+            _VALENCE[""] = 0.0
+        else:
+            _VALENCE.update(SentimentIntensityAnalyzer().lexicon)
+    return float(_VALENCE.get(word.lower(), 0.0))
+
 
 def query_names() -> dict[str, tuple[str, ...]]:
     """:data:`QUERIES` plus the knowledge base's named queries as ``kb:NAME``."""
@@ -125,6 +144,12 @@ _LONG = frozenset(["long", "longest", "big", "biggest", "older"])
 _LIKE_FILLER = frozenset(["a", "an", "the", "one", "ones", "story", "stories", "tale", "tales", "about", "with", "of", "for", "please", "me", "us", "something", "some", "any", "that", "is", "are", "has", "have", "there", "which", "your", "my", "our", "year", "years", "who", "where", "kind", "really", "very", "bit", "in", "by", "and", "or", "to", "nice", "good",
                            "would", "be", "suit", "two", "three", "four", "five", "six", "seven", "eight",
                            "nine", "ten"])
+#: Words around a gesture's label that name no gesture ("the waving one", "nod your head").
+_GESTURE_FRAME = frozenset("one thing move motion sign movement your my his her their the a an with head hand "
+                           "hands arm arms please".split())
+#: Words that say how old someone is ("the old king", "a small girl").
+_AGE_WORDS = frozenset(["old", "young", "little", "small", "tiny", "elderly", "aged", "ancient", "baby", "infant",
+                        "teenage", "grown"])
 _TITLES = frozenset(["the", "old", "grandma", "grandpa", "king", "queen", "princess", "prince", "mr", "mrs", "sir", "lady", "lord"])
 _ANIMALS = frozenset(["animal", "animals", "pet", "pets", "creature", "creatures"])
 
@@ -225,25 +250,46 @@ class KBQueries:
         return [g.labels[0] if g.labels else g.name for g in self.kb.gestures()]
 
     def q_gesture(self, label):
+        found = self._gesture_match(label)
+        return [found[0]] if found else []
+
+    def _gesture_match(self, label) -> tuple[str, str] | None:
+        """(the gesture's name, the words that matched one of its labels or lemmas)."""
         if self.kb is None:
-            return []
+            return None
         words = strip_article(label).lower().split()
         # "the gesture cry", "the cry gesture": the word gesture names no gesture.
         while words and words[0] == "gesture":
             words = strip_article(" ".join(words[1:])).split()
         while words and words[-1] == "gesture":
             words = words[:-1]
+        while words and words[0] in ("of", "for", "gesture"):  # "the gesture of bowing"
+            words = strip_article(" ".join(words[1:])).split()
         text = " ".join(words)
         if not text:
-            return []
+            return None
         for key in ("label", "lemma"):
             found = self.kb.find(**{key: text})
             if found:
-                return [found[0].name]
+                return found[0].name, text
         try:  # a gesture's own name ("WaveGesture")
-            return [self.kb.gesture(text).name]
+            return self.kb.gesture(text).name, text
         except NarrobError:
-            return []
+            pass
+        # An inflected or derived form of a label ("bowing", "the waving one", "nodding
+        # thing", "nod your head"): each word's WordNet lemma, without the words that only
+        # frame it.
+        wn = self._wn()
+        content = [w for w in words if w not in _GESTURE_FRAME]
+        if wn is None or not content or content == words and len(words) == 1 and wn.morphy(words[0], "v") == words[0]:
+            return None
+        lemmas = [wn.morphy(w, "v") or wn.morphy(w, "n") or w for w in content]
+        for text in dict.fromkeys((" ".join(lemmas), " ".join(content))):
+            for key in ("label", "lemma"):
+                found = self.kb.find(**{key: text})
+                if found:
+                    return found[0].name, text
+        return None
 
     def q_gesture_labels(self, name):
         if self.kb is None:
@@ -498,6 +544,111 @@ class KBQueries:
         """The profile of a story concept, or None."""
         return self._story_profiles().get(story.name, story.label)
 
+    # -- a character's age and trade ---------------------------------------------------------
+    def _character(self, text):
+        """The character a question's words name (its label, else the one it mentions)."""
+        c = self._concept(text)
+        if c is None or c.kind != "Character":
+            c = self._mentioned(text)
+        return c if c is not None and c.kind == "Character" else None
+
+    def _pronoun(self, c) -> tuple[str, str]:
+        """(subject, object) pronouns of a character, from the story's parse."""
+        story = self._lookup(c.story) if c.story else None
+        prof = self._profiles_get(story) if story is not None else None
+        gender = prof.gender(re.findall(r"[A-Za-z]+", c.label)) if prof is not None else ""
+        return {"f": ("she", "her"), "m": ("he", "him")}.get(gender, ("it", "it"))
+
+    def _kinds(self, c) -> list[str]:
+        """What a character is, most telling first: a title before its name ("King Aldric"),
+        a lower-case noun of its label ("Tomas the guard"), the head of its description's
+        first phrase ("The cobbler, Mira's father, ..." -> cobbler)."""
+        out: list[str] = []
+        label = re.findall(r"[A-Za-z]+", c.label)
+        for i, w in enumerate(label):
+            low = w.lower()
+            if low in _NOT_CONCEPT or low == "the":
+                continue
+            if w.islower() or (i == 0 and len(label) > 1 and low in _TITLES):
+                out.append(low)
+        first = re.split(r"[;,]| who | which | with | in | of | that | whose ", f" {c.description or ''} ")[0]
+        words = [w for w in _words(first) if w not in _NOT_CONCEPT and not w.endswith("'s")]
+        wn = self._wn()
+        nouns = [w for w in words if wn is None or wn.synsets(w, "n")]
+        if nouns and nouns[-1] not in out:
+            out.append(nouns[-1])
+        return out
+
+    def _first_sense_up(self, word: str) -> set[str]:
+        wn = self._wn()
+        if wn is None:
+            return set()
+        # Its first two senses: "queen" is first the insect's, then a woman's rank.
+        senses = wn.synsets(word, "n")[:2]
+        return {s.name().split(".")[0] for s in senses for s in [s, *s.closure(lambda x: x.hypernyms())]}
+
+    def q_character_age(self, text):
+        """How old a character is: an age the story gives ("seven years old" in a sentence
+        naming it), else what its label and description say of its age ("the old king", "a
+        small girl"), else that the story does not say."""
+        c = self._character(text)
+        if c is None:
+            return []
+        subject, _obj = self._pronoun(c)
+        name = c.label[:1].upper() + c.label[1:]
+        story = self._lookup(c.story) if c.story else None
+        prof = self._profiles_get(story) if story is not None else None
+        names = [w for w in re.findall(r"[A-Za-z]+", c.label) if w[:1].isupper() and w.lower() not in _TITLES] or \
+            [w for w in re.findall(r"[A-Za-z]+", c.label) if w.lower() != "the"][-1:]
+        for sentence in (prof.sentences if prof is not None else []):
+            if any(re.search(rf"\b{re.escape(n)}\b", sentence, re.IGNORECASE) for n in names):
+                m = re.search(r"\b(\d+|[a-z]+(?:-[a-z]+)?) years? old\b", sentence, re.IGNORECASE)
+                if m is not None:
+                    return [f"{name} is {m.group(1)} years old: {sentence.strip()}"]
+        said = _words(f"{c.label} {re.split(r'[;]| who | which | with ', c.description or '')[0]}")
+        age = next((w for w in said if w in _AGE_WORDS), "")
+        kinds = self._kinds(c)
+        kind = kinds[-1] if kinds else ""
+        if not age and kind:
+            wn = self._wn()
+            gloss = set(_words(wn.synsets(kind, "n")[0].definition())) if wn is not None and wn.synsets(kind, "n") else set()
+            age = next((w for w in ("young", "old", "baby", "child") if w in gloss), "")
+            if age:
+                return [f"The story does not say how old {c.label} is, but {subject} is a {kind}, and that is {age}."]
+        if age and kind:
+            article = "an" if age[0] in "aeiou" else "a"
+            return [f"The story does not say how old {c.label} is, but {subject} is {article} {age} {kind}."]
+        return [f"The story does not say how old {c.label} is."]
+
+    def q_character_role(self, text, asked):
+        """What a character does for a living: its kind when that is a trade or a rank ("Old
+        Bram is the cobbler, ..."), not a relative, a child or an animal. ``asked`` "job" (a
+        question about work: said either way) or "do" ("what does X do": nothing when it has
+        no trade, so its actions answer)."""
+        c = self._character(text)
+        if c is None:
+            return []
+        name = c.label[:1].upper() + c.label[1:]
+        kinds = self._kinds(c)
+        role = ""
+        for kind in kinds:
+            up = self._first_sense_up(kind)
+            if "person" in up and not up & {"relative", "juvenile", "child", "female_child", "male_child", "adult"}:
+                role = kind
+                break
+        description = (c.description or "").strip().rstrip(".")
+        # "The cobbler, ..." said after "is": its article in lower case, a name as it is.
+        said = re.sub(r"^(The|A|An) ", lambda m: m.group(1).lower() + " ", description)
+        if role:
+            if description and role in _words(re.split(r";| who | which ", description)[0]):
+                return [f"{name} is {said}."]
+            return [f"{name} is the {role}" + (f": {said}." if said else ".")]
+        if str(asked).strip().lower() != "job":
+            return []
+        subject, _obj = self._pronoun(c)
+        rest = f" {subject[:1].upper()}{subject[1:]} is {said}." if said else ""
+        return [f"The story does not say that {c.label} has a job.{rest}"]
+
     def q_lexicon(self):
         if self.kb is None:
             return []
@@ -553,13 +704,50 @@ class KBQueries:
             if asked & set(_words(focus.description)):
                 return self.q_about(question)
         best: tuple[float, list[str]] = (0.0, [])
+        best_prof = None
         for candidate in candidates:
             prof = self._profiles_get(candidate)
             if prof is not None:
                 scored = prof.scored_answer(question, focus_words, exclude=label_words)
                 if scored[0] > best[0]:
-                    best = scored
+                    best, best_prof = scored, prof
+        if re.match(r"(?i)\s*why\b", question) and not (best[1] and states_cause(" ".join(best[1]))):
+            # No sentence of the story says why: the cause the ontology gives, if any.
+            cause = self._why_known(question, focus, chosen, best_prof)
+            if cause:
+                return [cause]
         return [" ".join(best[1])] if best[1] else []
+
+    def _why_known(self, question, focus, story, prof):
+        """The ontology's cause of what a why-question asks, when the story's sentences give
+        none: an event of the story named by the question's words ("why did Milo get lost":
+        the event "Milo gets lost"), else, for a feeling ("why did the Queen cry"), the
+        focus's description when it says because ("sad because she lost ...")."""
+        names = {w for c in self._concepts() for w in self._label_words[c.name] if c.kind != "Event"}
+        wn = self._wn()
+
+        def lemma(word: str) -> str:
+            found = prof.lemma(word) if prof is not None else word
+            if found == word and wn is not None:  # a form the story does not use ("gets")
+                found = wn.morphy(word, "v") or word
+            return found
+
+        asked = {lemma(w) for w in _words(question)} - _NOT_CONCEPT - names
+        if story is not None and asked:
+            for name in story.related:
+                event = self._lookup(name)
+                if event is None or event.kind != "Event" or not event.description:
+                    continue
+                said = _words(event.label)
+                words = {lemma(w) for w in said} - _NOT_CONCEPT - names
+                # An event named by a clause (a verb said in its inflected form: "gets lost").
+                if words and words <= asked and any(lemma(w) != w for w in said):
+                    return event.description.strip()
+        if focus is not None and focus.description and re.search(r"(?i)\bbecause\b|\bso that\b", focus.description):
+            if any(abs(_valence(w)) >= 1.0 for w in _words(question)):
+                said = focus.description.strip()
+                return f"{focus.label[:1].upper()}{focus.label[1:]}: {said}"
+        return ""
 
     def q_story_like(self, text):
         """The story a description fits best ("sad", "a short one", "about a cat", "with a
@@ -731,13 +919,13 @@ class KBQueries:
     def q_gesture_label(self, label):
         """The label of the gesture ``label`` names, as the knowledge base spells it ("the cry
         gesture" -> "cry"), the first label when it was named otherwise."""
-        names = self.q_gesture(label)
-        if not names:
+        found = self._gesture_match(label)
+        if not found:
             return []
-        labels = self.kb.gesture(names[0]).labels
+        labels = self.kb.gesture(found[0]).labels
         said = " ".join(w for w in strip_article(label).lower().split() if w != "gesture")
         for text in labels:
-            if text.lower() == said:
+            if text.lower() in (said, found[1].lower()):  # as said, or its lemma ("waving" -> wave)
                 return [text]
         return list(labels[:1])
 

@@ -172,6 +172,52 @@ EVALUATIVE = frozenset("would will be is sounds seems best nice great good fine 
                        "not mind ok okay i think guess want like prefer".split())
 
 
+#: Words of thanks, and of leave-taking, that may share one turn ("thank you, goodbye").
+_THANKS = frozenset("thank thanks thx ty cheers ta you very much so lot a many robot".split())
+_BYE = ("bye", "goodbye", "good bye", "bye bye", "see you", "see ya", "farewell", "good night", "that is all",
+        "that will be all", "that is it", "have to go", "got to go", "must go", "gotta go", "later")
+
+
+def _thanks_and_bye(words: list[str], bot: str) -> bool:
+    """A thanks and a goodbye in one turn ("thank you, goodbye", "thanks very much, bye
+    now"): the goodbye is the request (the thanks alone would hide it)."""
+    if not words or words[0] not in ("thank", "thanks", "thx", "ty", "cheers", "many"):
+        return False
+    rest = list(words)
+    while rest and (rest[0] in _THANKS or rest[0] in LEAD or rest[0] == bot):
+        rest = rest[1:]
+    while rest and (rest[-1] in TRAILING or rest[-1] in LEAD or rest[-1] in ("for", "today", "everything", bot)):
+        rest = rest[:-1]
+    text = " ".join(w for w in rest if w not in ("we", "i", "now", "for", "today"))
+    return bool(text) and any(text == b or text.endswith(" " + b) or text.startswith(b + " ") for b in _BYE)
+
+
+#: Nouns that ask what someone does for a living.
+_WORK = frozenset("job jobs occupation profession trade career work living".split())
+#: The words of a question about work that are not the person asked about.
+_WORK_FRAME = _WORK | frozenset("what whats which is was are does did do doing has have got for a an of kind sort "
+                                "tell me about as whose at all day".split())
+
+
+def _occupation(words: list[str], memory: Mapping[str, str]) -> str:
+    """A question about someone's work said any way ("what is the old man's job", "what does
+    Tomas do for a living", "what work does Bram do", a learner's "what is job of Nell") as
+    ``what is the job of X``; X a pronoun is the last character of its gender; "" if none."""
+    have = set(words)
+    if not have & _WORK or not have & {"what", "whats", "which", "tell"}:
+        return ""
+    if "living" in have and "for a living" not in " ".join(words):
+        return ""
+    if "work" in have and not have & {"does", "do", "did", "is", "was"}:
+        return ""
+    who = [w for w in words if w not in _WORK_FRAME and w not in LEAD]
+    if len(who) == 1 and who[0] in ("he", "him", "his", "she", "her"):
+        who = (memory.get("last_she" if who[0] in ("she", "her") else "last_he") or "").split()
+    if not who or len(who) > 5 or who[0] in _PRONOUNS or "you" in who or "your" in who or "i" in who or "my" in who:
+        return ""
+    return "what is the job of " + " ".join(who)
+
+
 def _strip_polite(words: list[str], bot: str) -> list[str]:
     """Leading discourse words, the bot's name and politeness spans removed, repeatedly."""
     changed = True
@@ -414,6 +460,11 @@ class Rephraser:
         again = self._same_again(words, memory)
         if again:
             return [Reading(again, True)]
+        if _thanks_and_bye(words, self.bot):
+            return [Reading("thank you and goodbye", True)]
+        job = _occupation(words, memory)
+        if job:
+            return [Reading(job, True)]
         question = self._question(words, memory, text.rstrip().endswith("?"))
         if question:
             out.append(Reading(question, True))

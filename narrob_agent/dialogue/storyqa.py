@@ -45,7 +45,18 @@ _PRONOUNS = {"he": "m", "him": "m", "his": "m", "she": "f", "her": "f", "hers": 
 _FEMALE = frozenset(["queen", "princess", "girl", "grandma", "grandmother", "mother", "mum", "mom", "daughter", "lady", "woman", "sister", "aunt", "wife", "witch"])
 _MALE = frozenset(["king", "prince", "boy", "grandpa", "grandfather", "father", "dad", "son", "grandson", "lord", "man", "brother", "uncle", "husband", "guard"])
 _CAUSE = re.compile(r"\b(because|so that|so|since|when|as|to)\b", re.IGNORECASE)
+#: A clause that states a cause ("..., because she was cold", "..., so the village wakes",
+#: "as she was alone"): a why-question's answer is the sentence that has one.
+_CAUSE_CLAUSE = re.compile(r"\bbecause\b|\bsince\b|\bso that\b|,\s*(?:so|as)\b|\b(?:was|were) so \w+ that\b",
+                           re.IGNORECASE)
+#: Words before an effect that say it ended or never was ("stopped crying", "not afraid").
+_ENDED = frozenset(["stop", "stopped", "stops", "not", "no", "never", "longer"])
 _WORD = re.compile(r"[A-Za-z]+(?:'[a-z]+)?")
+
+
+def states_cause(text: str) -> bool:
+    """Whether a sentence says why in a clause of its own ("..., because she was cold")."""
+    return _CAUSE_CLAUSE.search(text) is not None
 
 
 @dataclass
@@ -133,6 +144,7 @@ class StoryProfile:
         n = len(self.sentences)
         about = self._mentions(focus_words)
         where = question.lower().lstrip().startswith("where")
+        why = question.lower().lstrip().startswith("why")
         scored = []
         for i, lems in enumerate(self.lemmas):
             if focus_words and not about[i]:
@@ -154,6 +166,8 @@ class StoryProfile:
                 score += 0.75  # the focus (or a word asked about) does something here: then a verb
             if where and _PLACE_PHRASE.search(self.sentences[i]):
                 score += 1.0  # "where did Milo go": a sentence that says where to
+            if why and score > 0:
+                score += self._why_bonus(i, set(wanted))
             if score > 0 and (wanted and score > 0.5 or not wanted):
                 scored.append((score, i))
         if not scored:
@@ -204,6 +218,22 @@ class StoryProfile:
                 active = False
                 out.append(0)
         return out
+
+    def _why_bonus(self, i: int, wanted: set[str]) -> float:
+        """How much sentence ``i`` looks like the cause of what a why-question asks about:
+        it holds an asked word with a cause clause after it ("she began to cry, because she
+        was cold": +1.5), and not where the effect has ended ("Pip stopped crying": -1.5)."""
+        lems = self.lemmas[i]
+        at = [k for k, lem in enumerate(lems) if lem in wanted]
+        if not at:
+            return 0.0
+        forms = [w.lower() for w in _WORD.findall(self.sentences[i])]
+        if all(any(f in _ENDED for f in forms[max(0, k - 2):k]) for k in at):
+            return -1.5
+        m = _CAUSE_CLAUSE.search(self.sentences[i])
+        if m is not None and len(_WORD.findall(self.sentences[i][:m.start()])) >= min(at):
+            return 1.5
+        return 0.0
 
     def _reason(self, i: int) -> int | None:
         """The sentence next to ``i`` that gives a reason, when ``i`` itself does not."""

@@ -35,8 +35,9 @@ from narrob_agent.dialogue.rephrase import Rephraser, load_wordnet
 log = logging.getLogger(__name__)
 
 #: A definite description starts so, or names a relation ("her father", "Rowan's dad", "the
-#: father of Mira"): the only phrases describe.py looks at.
-_DEFINITE = re.compile(r"\b(?:the|that|this|her|his)\b|\w's\b", re.IGNORECASE)
+#: father of Mira", "does Mira have a brother"): the only phrases describe.py looks at.
+_DEFINITE = re.compile(r"\b(?:the|that|this|her|his)\b|\w's\b|\b(?:have|has|had|got) (?:a |an |any )?[a-z]+\??$",
+                       re.IGNORECASE)
 
 #: The states where "it is Emma" or a bare "oliver" answers "what is your name?".
 NAME_STATES = frozenset({"greeting", "asking_name"})
@@ -117,10 +118,14 @@ class Understanding:
         if self.rephraser and corrected != light and not any(r.first for r in rephrased):
             rephrased += self.rephraser.rewrite(corrected, memory, state)
 
-        for r in rephrased:
-            if r.first:
-                add(r.text)
-        describer = self.describer if _DEFINITE.search(f"{light} {corrected}") or self._possessive(light) else None
+        first = [r.text for r in rephrased if r.first]
+        describer = self.describer if _DEFINITE.search(f"{light} {corrected}") or self._possessive(light) or \
+            any(_DEFINITE.search(t) for t in first) else None
+        for text in first:
+            if describer is not None and d is not None and self.rephraser is not None and text.startswith("what is the job of"):
+                # "what is the job of the old man": the man described, then as said.
+                add(describer.rewrite(text, d.lexicon, memory, self.rephraser.story))
+            add(text)
         if describer is not None and d is not None and self.rephraser is not None:
             # "who is the little cat?" -> "who is Milo the kitten?" (describe.py), before
             # the sentence as said, whose "the little cat" a dictionary would answer.

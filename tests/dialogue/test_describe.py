@@ -99,12 +99,13 @@ def test_an_entity_named_by_its_relation_to_another(describe, text, memory, labe
     assert label in describe(text, memory)
 
 
-@pytest.mark.parametrize("text, memory", [
-    ("who is Lena's mother", {}),                # the baker is her father, not her mother
-    ("who is her husband", {"last_she": "Lena"}),  # nothing says so
+@pytest.mark.parametrize("text, memory, said", [
+    ("who is Lena's mother", {}, "mother"),                # the baker is her father, not her mother
+    ("who is her husband", {"last_she": "Lena"}, "husband"),  # nothing says so
 ])
-def test_a_relation_nothing_states_names_nobody(describe, text, memory):
-    assert describe(text, memory) == ""
+def test_a_relation_nothing_states_names_nobody(describe, text, memory, said):
+    # Nobody is named; the kinship nobody has is said so (kb/aiml/storyqa.aiml answers it).
+    assert describe(text, memory) == f"no relative {said} of Lena"
 
 
 def test_the_story_talked_about_is_preferred_for_a_bare_description(describe):

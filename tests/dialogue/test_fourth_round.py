@@ -1,0 +1,115 @@
+"""The kinds the fourth role-play found failing, on the real S-AIML and the built-in knowledge
+base (the engine, without a robot): a third person's age and relatives nobody has, why-
+questions answered by the sentence that gives the cause, what a character does for a living,
+a thanks and a goodbye in one turn, gesture names said inflected or derived, and a
+description said while a story is talked about. Phrasings differ from the role-play's."""
+
+from __future__ import annotations
+
+import pytest
+
+from narrob_agent.dialogue.engine import DialogueEngine
+from narrob_agent.dialogue.storyqa import StoryProfile
+
+
+@pytest.fixture(scope="module")
+def engine(tmp_path_factory):
+    from narrob_agent.dialogue.queries import KBQueries
+    from narrob_agent.ontology import open_kb
+    from narrob_agent.wordnet import wordnet
+
+    kb = open_kb(tmp_path_factory.mktemp("kb") / "kb")
+    return DialogueEngine(query=KBQueries(kb, wordnet))
+
+
+_n = iter(range(10_000))
+
+
+def _ask(engine, *turns):
+    session = f"r4_{next(_n)}"
+    result = None
+    for text in turns:
+        result = engine.turn(session, text)
+    assert result is not None
+    return result
+
+
+@pytest.mark.parametrize("turns, want", [
+    (("what age is the old king?",), "does not say how old King Aldric is, but he is an old king"),
+    (("tell me about the castle story", "how old was the little girl"), "how old Pip is, but she is a small girl"),
+    (("is the grandmother old",), "does not say how old Grandma Nell is"),
+    (("how old is Rowan's sister?",), "There is no sister of Princess Rowan"),
+    (("does Sam have a brother",), "There is no brother of Sam"),
+])
+def test_a_third_persons_age_or_a_relative_nobody_is(engine, turns, want):
+    result = _ask(engine, *turns)
+    assert want in result.reply and result.understood
+
+
+@pytest.mark.parametrize("turns, want, not_want", [
+    (("why did Pip start crying?",), "because she was cold", "stopped crying"),
+    (("tell me about the castle story", "why did the girl cry"), "because she was cold", "stopped crying"),
+    (("why was the queen weeping",), "sad because she lost", "Your Majesty"),
+    (("why did the kitten get lost?",), "cannot find his way back", "Milo is lost"),
+])
+def test_a_why_question_is_answered_by_its_cause(engine, turns, want, not_want):
+    reply = _ask(engine, *turns).reply
+    assert want in reply and not_want not in reply
+
+
+def test_a_why_answer_prefers_the_sentence_with_a_cause_clause():
+    sentences = ["The dog barked at the gate.", "Soon the dog stopped barking.",
+                 "Then the dog barked again, because he was hungry."]
+    lemmas = [["the", "dog", "bark", "at", "the", "gate"], ["soon", "the", "dog", "stop", "bark"],
+              ["then", "the", "dog", "bark", "again", "because", "he", "be", "hungry"]]
+    pos = [["DET", "NOUN", "VERB", "ADP", "DET", "NOUN"], ["ADV", "DET", "NOUN", "VERB", "VERB"],
+           ["ADV", "DET", "NOUN", "VERB", "ADV", "SCONJ", "PRON", "AUX", "ADJ"]]
+    prof = StoryProfile("Dog", "The Dog", sentences, lemmas, pos, ["neutral"] * 3, [{}] * 3, [[]] * 3)
+    assert prof.answer("why did the dog bark", ["dog"]) == [sentences[2]]
+
+
+@pytest.mark.parametrize("turns, want", [
+    (("what's the guard's job?",), "Tomas the guard is the castle guard"),
+    (("tell me about the shoe story", "what does the old man do for work"), "Old Bram is the cobbler"),
+    (("who is Tomas", "and what is his occupation?"), "Tomas the guard is the castle guard"),
+    (("what is the profession of the cobbler",), "Old Bram is the cobbler"),
+    (("what does the king do",), "King Aldric is the old, kind king"),
+    (("what job does grandma nell have",), "does not say that Grandma Nell has a job"),
+])
+def test_what_a_character_does_for_a_living(engine, turns, want):
+    assert want in _ask(engine, *turns).reply
+
+
+@pytest.mark.parametrize("text", ["thank you so much, goodbye now", "thank you very much and see you later!",
+                                  "thank you kindly, that is all for today"])
+def test_a_thanks_and_a_goodbye_in_one_turn_say_goodbye(engine, text):
+    result = _ask(engine, text)
+    assert "Goodbye" in result.reply and result.understood
+
+
+@pytest.mark.parametrize("text, gesture", [
+    ("could you do a cheering one", "CheerGesture"), ("show me the pointing gesture", "PointGesture"),
+    ("a knocking gesture please", "KnockGesture"), ("can you shrug your arms", "ShrugGesture"),
+    ("do the listening thing", "HearGesture"),
+])
+def test_an_inflected_gesture_name_is_the_gesture(engine, text, gesture):
+    result = _ask(engine, text)
+    assert [a.gesture for a in result.actions if hasattr(a, "gesture")] == [gesture]
+    assert '"' in result.reply and "ing" not in result.reply.split('"')[1]  # named by its label
+
+
+@pytest.mark.parametrize("story, text, want", [
+    ("the shoe story", "who is the little girl?", "Mira"),
+    ("the shoe story", "tell me about the old man", "Old Bram"),
+    ("the kitten story", "who is the old woman", "Grandma Nell"),
+])
+def test_a_description_on_the_story_talked_about_is_its_character(engine, story, text, want):
+    assert _ask(engine, f"tell me about {story}", text).reply.startswith(want)
+
+
+def test_an_age_said_of_nobody_in_the_story_is_not_the_princess(engine):
+    assert "Rowan" not in _ask(engine, "tell me about the castle story", "who is the old lady").reply
+
+
+def test_the_boy_is_never_an_old_man(engine):
+    assert "Bram" not in _ask(engine, "tell me about the shoe story", "who is the boy").reply
