@@ -121,19 +121,17 @@ t0, c0 = time.perf_counter(), time.process_time()
 os.environ["OPENBLAS_NUM_THREADS"] = "1"                  # as narrob map has it
 ctypes.CDLL(None).mallopt(-3, 1 << 30), ctypes.CDLL(None).mallopt(-1, 1 << 31)
 from narrob_agent.gestures import GesturePipeline, open_source
-from narrob_agent.gestures.pipeline import MAPPED_JOINTS, MAP_BLOCK
+from narrob_agent.gestures.pipeline import map_to_jsonl
 marks = [("imports", time.perf_counter(), time.process_time())]
 source = open_source("kinect2:" + sys.argv[1], keep_untracked=True)
 source.report = lambda text: None
-t, pos, quat, conf, oconf = source.arrays(joints=MAPPED_JOINTS)
-marks.append(("read and parse", time.perf_counter(), time.process_time()))
-commands = GesturePipeline().run(times_s=t, positions_m=pos, quaternions=quat, position_confidence=conf,
-                                 orientation_confidence=oconf, part_validity=source.part_validity)
-marks.append(("pipeline", time.perf_counter(), time.process_time()))
+arrays = source.arrays
+got = []
+source.arrays = lambda joints: got.append(arrays(joints=joints)) or marks.append(
+    ("read and parse", time.perf_counter(), time.process_time())) or got[0]
 with open(sys.argv[2], "wb") as out:
-    for lo in range(0, len(t), MAP_BLOCK):
-        out.write(commands.to_jsonl(lo, lo + MAP_BLOCK))
-marks.append(("JSON lines written", time.perf_counter(), time.process_time()))
+    map_to_jsonl(source, GesturePipeline(), out.write)
+marks.append(("pipeline and JSON lines written (in pieces)", time.perf_counter(), time.process_time()))
 last = (t0, c0)
 for name, wall, cpu in marks:
     print(name, wall - last[0], cpu - last[1])
@@ -245,11 +243,11 @@ def main() -> None:
              "a long file, where Python's start weighs little; a usual take (the one-recording row, 5 seconds of "
              "gesture) is nearly all start-up, Python with click and numpy.")
     body += ("\n\nThe phases table times what the command does in one process: `SkeletonSource.arrays` (read "
-             "and parse, only the columns of the nine joints the mapping uses), `GesturePipeline.run` and the "
-             "JSON lines written by `Commands.to_jsonl`; the middle of three runs. The number reader decodes "
-             "a file's blocks on threads when processors are idle (nothing else running on them, from "
-             "`/proc/loadavg`); on a busy machine it keeps to one (threads there cost a third more CPU time "
-             "and finish no sooner).")
+             "and parse, only the columns of the nine joints the mapping uses), then `map_to_jsonl`'s pieces "
+             "(the pipeline and the JSON lines of 8,000 frames at a time, written); the middle of three runs. "
+             "The number reader decodes a file's blocks, and the map runs its pieces, on threads when "
+             "processors are idle (nothing else running on them, from `/proc/loadavg`); on a busy machine "
+             "they keep to one (threads there cost a third more CPU time and finish no sooner).")
     body += ("\n\nBefore issue 15.4's rework (this section on 2026-12-16 06:37, load 10.6): the whole pipeline on "
              "the real recordings x100 36,397 frames/s; the `narrob map` row 10,736 ms wall, 3,112 ms CPU "
              "(9,780 wall, 33,742 CPU frames/s). After its first round (10:41, load 0.7): 1,411 ms wall, "
