@@ -68,10 +68,14 @@ def _window_lines(times: np.ndarray, vals: np.ndarray, rows: np.ndarray, lo: np.
         for j in range(1, width):
             var = var + dc[j] * dc[j]
         big = var > 1e-18
+        part = out[a:b]
+        term = np.empty_like(part)   # one buffer for the products (the first is written in place)
         with np.errstate(invalid="ignore", divide="ignore"):
             for j in range(width):
                 weight = 1.0 / width + np.where(big, dc[j] * (0.0 - tm) / var, 0.0)
-                out[a:b] += weight[:, None] * vals[first + j:first + j + m]
+                np.multiply(weight[:, None], vals[first + j:first + j + m], out=part if j == 0 else term)
+                if j:
+                    part += term
         rest = np.r_[0:a, b:len(rows)]
         if len(rest):
             out[rest] = _window_lines_gathered(times, vals, rows[rest], lo[rest], hi[rest])
