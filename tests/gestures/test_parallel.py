@@ -110,7 +110,7 @@ def _spiky_take():
     return t, pos, quat, conf, oconf
 
 
-def test_a_second_half_is_kept_only_when_it_continues_the_first():
+def test_a_piece_is_kept_only_when_it_continues_the_piece_before():
     from narrob_agent.gestures import GesturePipeline, pipeline
     from narrob_agent.gestures.skeleton import part_valid
 
