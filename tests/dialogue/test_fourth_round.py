@@ -87,6 +87,15 @@ def test_a_thanks_and_a_goodbye_in_one_turn_say_goodbye(engine, text):
     assert "Goodbye" in result.reply and result.understood
 
 
+def test_thanks_and_bye_during_a_story_stops_it_without_a_question(engine):
+    session = f"r4_{next(_n)}"
+    engine.turn(session, "tell me the storm story")
+    engine.report(session, "narration started")
+    result = engine.turn(session, "thanks so much, bye now")
+    assert "Goodbye" in result.reply and not result.reply.endswith("?")
+    assert "StopNarration" in " ".join(map(str, result.actions)) and result.state == "global"
+
+
 @pytest.mark.parametrize("text, gesture", [
     ("could you do a cheering one", "CheerGesture"), ("show me the pointing gesture", "PointGesture"),
     ("a knocking gesture please", "KnockGesture"), ("can you shrug your arms", "ShrugGesture"),
