@@ -304,6 +304,12 @@ def test_a_file_mapped_into_memory_reads_as_line_by_line(tmp_path, monkeypatch):
         path.write_text(text, encoding="utf-8")
         assert isinstance(sources._file_bytes(path), mmap.mmap)
         assert _same_both_ways(f"kinect2:{path}").frames_read == 6
+    lines1 = tmp_path / "k1.txt"   # Kinect v1 text: spaces, no trailing separator, microsecond times
+    rows1 = _kinect_rows(frames, KINECT1_JOINTS, {"Head": J.HEAD, "ShoulderCenter": J.NECK,
+                                                  "ShoulderLeft": J.LEFT_SHOULDER, "Spine": J.TORSO})
+    lines1.write_text("".join(" ".join(str(v) for v in [33_000 * r[0]] + r[1:]) + "\n" for r in rows1))
+    assert isinstance(sources._file_bytes(lines1), mmap.mmap)
+    _same_both_ways(f"kinect1:{lines1}")
     # A letter in a column the map does not read still sends the file to the line-by-line reader.
     lines = body.splitlines()
     lines[4] = lines[4][:-4] + "x" + lines[4][-3:]
