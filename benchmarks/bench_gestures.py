@@ -231,13 +231,15 @@ def main() -> None:
              "smoothing, the mirror and the limits, all vectorised: the stretches around rejected spikes are "
              "cleaned all in step (one sample of every stretch at a time), and the velocity limiter redoes only "
              "the frames whose predecessor changed until nothing changes. The `narrob map` row is the command as "
-             "a user runs it: Python's start, the Kinect text read by the vectorised number reader "
-             "(`gestures/textnum.py`), the pipeline and the JSON lines written; the best of three runs, timed by "
+             "a user runs it: Python's start, the Kinect text (mapped into memory) read by the vectorised number "
+             "reader (`gestures/textnum.py`), the pipeline and the JSON lines made a piece of 8,000 frames at a "
+             "time on the idle processors, and written; the best of three runs, timed by "
              "wall clock and by the child's CPU time (user + system), the steadier figure on a shared machine; "
              "the load average is the 1-minute one before and after the runs (when this ran: "
              f"{os.getloadavg()[0]:.1f} on 2 processors). On this virtual machine the same run's system time "
-             "varies from 0.15 to 1.6 s with the host (first touches of memory: the page faults are the same in "
-             "number, their cost is not), so the best of three is the figure to compare. The child keeps its bytecode (as an installed "
+             "varies from 0.15 to 1.6 s with the host (first touches of memory, about 21,000 page faults of this "
+             "command, 47,000 before the third round: the same in number from run to run, their cost is not), so "
+             "the best of three is the figure to compare. The child keeps its bytecode (as an installed "
              "package does); this machine's PYTHONDONTWRITEBYTECODE would otherwise recompile the package at "
              "every start. The row is defined as before: 105,000 frames is 58 minutes of Kinect at 30 frames/s, "
              "a long file, where Python's start weighs little; a usual take (the one-recording row, 5 seconds of "
@@ -251,7 +253,8 @@ def main() -> None:
     body += ("\n\nBefore issue 15.4's rework (this section on 2026-12-16 06:37, load 10.6): the whole pipeline on "
              "the real recordings x100 36,397 frames/s; the `narrob map` row 10,736 ms wall, 3,112 ms CPU "
              "(9,780 wall, 33,742 CPU frames/s). After its first round (10:41, load 0.7): 1,411 ms wall, "
-             "1,491 ms CPU (74,397 wall, 70,438 CPU frames/s).")
+             "1,491 ms CPU (74,397 wall, 70,438 CPU frames/s). After its second (14:08, load 0.4): 1,100 ms wall, "
+             "1,311 ms CPU (95,413 wall, 80,118 CPU frames/s).")
     if against and shared is not None:
         body += _map_against(shared, against)
     body += ("\n\nLatency: from a frame read off the pipe to its three joint-group commands given to the "
