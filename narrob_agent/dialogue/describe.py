@@ -71,6 +71,7 @@ _NAME_FRAMES = (
 )
 
 
+_AUX = frozenset("does do did will can could would should may might".split())
 #: Modifiers that say a person's age.
 _AGE_OF_MODIFIER = {"old": "old", "elderly": "old", "aged": "old", "ancient": "old", "young": "young",
                     "little": "young", "small": "young", "tiny": "young", "baby": "young", "youthful": "young"}
@@ -215,6 +216,18 @@ class Describer:
             found = frozenset().union(*(self._closure(s) for s in self._syn(word, "n")[:2]))
             self._ups[word] = found
         return found
+
+    def _postposed(self, noun: str, adjective: str) -> bool:
+        """Whether ``adjective`` (an adjective and no verb) follows a noun that can head a
+        description ("girl small")."""
+        if not (self._syn(adjective, "a") or self._syn(adjective, "s")) or self._syn(adjective, "v"):
+            return False
+        return self._fits_any(noun) and not self._fits_any(adjective)
+
+    def _fits_any(self, word: str) -> bool:
+        """Whether the word fits a kind of some entity (it can head a description)."""
+        word = self._spelt(word)
+        return any(self._fit(word, k) > 0 for f in self.features for k in f.kinds) or bool(self._gender(word))
 
     def _age_of_word(self, word: str) -> str:
         """ "young" or "old" when a noun says it ("boy", "kitten": "a young ...";
@@ -517,10 +530,15 @@ class Describer:
             j = len(post) - 1
             while j > 0 and post[j - 1] not in _DET and post[j - 1] not in _POST:
                 j -= 1
-            story = story_of(post[j:len(post) - 1]) or ""
-            if not story:
+            named = post[j:len(post) - 1]
+            story = story_of(named) or ""
+            if not story and not [w for w in named if w not in _DET]:
+                story = last_story  # "in the story", a learner's "in story": the one talked about
+            elif not story:
                 return None
             post = post[:j]
+            while post and (post[-1] in _DET or post[-1] in _POST):
+                post = post[:-1]
         head = self._spelt(pre[-1])
         if head in _STOP or head in _STORY_WORDS or head in _NOT_ENTITY:
             return None
@@ -612,11 +630,18 @@ class Describer:
         for i, w in enumerate(words):
             if w not in ("the", "that", "this"):
                 continue
+            if w != "the" and i > 0 and words[i - 1] in _AUX and i + 2 == len(words):
+                continue  # "what does that mean": a pronoun and its verb, no description
             for j in range(min(len(words), i + 9), i + 1, -1):
                 span = " ".join(words[i:j])
                 if any(at <= 1 for at, _e in lexicon.mentions(span, kinds=_NAMED)) and not words[i + 1].endswith("'s"):
                     break  # a name the lexicon knows ("the owl", "the storm story"): as said
-                entry = self.find(span, memory, story_of)
+                said = span
+                if j == len(words) and j - i >= 3 and words[0] in ("who", "what", "which") and \
+                        self._postposed(words[j - 2], words[j - 1]):
+                    # a learner's "who is the girl small": the adjective before its noun
+                    said = " ".join([*words[i:j - 2], words[j - 1], words[j - 2]])
+                entry = self.find(said, memory, story_of)
                 if entry is not None:
                     out = " ".join([*words[:i], entry.label, *words[j:]])
                     return out + ("?" if ask else "")

@@ -294,6 +294,12 @@ _LEARNER: tuple[tuple[re.Pattern[str], str], ...] = tuple((re.compile(p), r) for
      r"\1 do \2 \3"),
     (rf"^((?:what|which|how many|how much|where|when|why|who)(?: (?!{_AUX}\b)\w+)?) ({_SUBJECT}) "
      r"(can|could|will|would|should|did)\b", r"\1 \3 \2"),
+    # A question word with the verb before its subject: "where go Milo", "what want the queen".
+    (r"^(where|what|why|how) (go|goes|went|live|lives|lived|want|wants|wanted|find|finds|found|run|runs|ran|"
+     r"cry|cries|cried|come|comes|came|hide|hides|hid)( the| a| his| her)? ([a-z]+)\s*(\?|$)", r"\1 did\3 \4 \2\5"),
+    # "why Milo is crying", "where the kitten was going": the auxiliary after the subject.
+    (r"^(where|what|why|how) ((?:the |a )?[a-z]+) (is|was|are|were) ([a-z]+ing|[a-z]+ed|sad|happy|afraid|angry|lost)"
+     r"\b", r"\1 \3 \2 \4"),
     # "how many story": the plural.
     (r"^how many (story|tale|gesture|joke|song|move)\b", r"how many \1s"),
     (r"\bhow many storys\b", "how many stories"),

@@ -613,6 +613,8 @@ class KBQueries:
             wn = self._wn()
             gloss = set(_words(wn.synsets(kind, "n")[0].definition())) if wn is not None and wn.synsets(kind, "n") else set()
             age = next((w for w in ("young", "old", "baby", "child") if w in gloss), "")
+            if not age and "grandparent" in self._first_sense_up(kind):
+                return [f"The story does not say how old {c.label} is, but {subject} is a {kind}, so not young."]
             if age:
                 return [f"The story does not say how old {c.label} is, but {subject} is a {kind}, and that is {age}."]
         if age and kind:
@@ -696,6 +698,12 @@ class KBQueries:
             focus_words = [w for w in label_words if w[:1].isupper() and w.lower() not in _TITLES] \
                 if focus.kind == "Character" else []
             focus_words = focus_words or [w for w in label_words if w.lower() not in ("the", "a", "an")][-1:]
+            if focus.kind == "Character":
+                # The story may call it by its title ("the King" for King Aldric) when no other
+                # character of the story has that title.
+                others = [c for c in self._concepts() if c.kind == "Character" and c.story == focus.story and c != focus]
+                focus_words += [w for w in label_words if w.lower() in _TITLES - {"the", "old"} and w not in focus_words
+                                and not any(w.lower() in self._label_words[c.name] for c in others)]
         if focus is not None and focus.description and re.match(r"(?i)\s*why\b", question):
             # The ontology's description was written to say why ("the Queen, sad because she
             # lost her mother's silver shoe"): it answers when it has the question's words.

@@ -69,7 +69,7 @@ FRAME = frozenset("the a an one story stories tale tales about of with called na
 TRAILING = frozenset("then now please pls plz again thanks thank too ok okay maybe today "
                      "instead first".split())
 #: Adverbs that end a question and change nothing it asks.
-HEDGES = frozenset("exactly actually really precisely anyway honestly".split())
+HEDGES = frozenset("exactly actually really precisely anyway honestly lol lmao haha hehe xd".split())
 #: Property words of a story question, in order of precedence, with the canonical request.
 PROPERTIES: tuple[tuple[frozenset[str], str], ...] = (
     (frozenset("gesture gestures move moves movement movements motion motions action actions "
@@ -169,7 +169,7 @@ _BE_SO = re.compile(r"^(?:(?:would|could|will|can) you |)be (?:so |as |very )?[a
 _TRAILING_PP = re.compile(r"\s(?:before|after|until|during|at) (?:the |our |my )?[a-z]+(?: [a-z]+)?$")
 #: What may follow a story named without a verb ("the kitten one would be best").
 EVALUATIVE = frozenset("would will be is sounds seems best nice great good fine lovely perfect please if you do "
-                       "not mind ok okay i think guess want like prefer".split())
+                       "not mind ok okay i think guess want like prefer suppose reckon whatever lol".split())
 
 
 #: Words of thanks, and of leave-taking, that may share one turn ("thank you, goodbye").
@@ -190,6 +190,52 @@ def _thanks_and_bye(words: list[str], bot: str) -> bool:
         rest = rest[:-1]
     text = " ".join(w for w in rest if w not in ("we", "i", "now", "for", "today"))
     return bool(text) and any(text == b or text.endswith(" " + b) or text.startswith(b + " ") for b in _BYE)
+
+
+#: Words a remark about a story may hold besides its feeling ("that story was so lame").
+_REMARK_FRAME = frozenset("that this it the a story stories tale one was is so very really pretty kinda kind of "
+                          "super totally quite bit too such an just".split())
+_SENTIMENT: list = []
+_SOCIAL = frozenset("morning afternoon evening night day thank thanks thx thnx ty hello hi hey bye goodbye welcome "
+                    "sorry luck job".split())
+
+
+def _feeling(text: str) -> float:
+    """VADER's compound score of a short text (-1..1), 0 without the lexicon."""
+    if not _SENTIMENT:
+        try:
+            from vaderSentiment.vaderSentiment import SentimentIntensityAnalyzer
+        except ImportError:
+            _SENTIMENT.append(None)
+        else:
+            _SENTIMENT.append(SentimentIntensityAnalyzer())
+    return float(_SENTIMENT[0].polarity_scores(text)["compound"]) if _SENTIMENT[0] is not None else 0.0
+
+
+def _remark(words: list[str], state: str) -> str:
+    """A remark that only says how a story was liked, with no request ("is good story",
+    "that story was so lame", "boring", "my granddaughter likes stories"), as the robot's own
+    "i liked it" / "i did not like it" / "i like stories"; "" for anything else. A story's
+    mood ("it was scary") is a property, not a liking."""
+    if len(words) > 7 or words[0] in _WH | {"do", "does", "did", "can", "could", "will", "would", "are", "shall",
+                                            "tell", "show", "please", "i", "you", "not", "no", "yes"}:
+        return ""
+    if words[0] in ("is", "was") and len(words) > 1 and words[1] in _PRONOUNS | _DET:
+        return ""  # "is it scary": a question
+    if set(words) & PROPERTIES[1][0] or set(words) & _SOCIAL:
+        return ""  # a mood is a property; a greeting or thanks ("good morning", "thnx") is no liking
+    if len(words) >= 3 and words[-2] in ("likes", "loves", "liked", "loved", "enjoys") and \
+            words[-1] in ("stories", "story", "tales"):
+        return "i like stories"  # "my granddaughter likes stories"
+    feeling = [w for w in words if w not in _REMARK_FRAME]
+    if not feeling or len(feeling) > 2:
+        return ""
+    score = _feeling(" ".join(words))
+    if score >= 0.3:
+        return "i liked it"
+    if score <= -0.3:
+        return "i did not like it"
+    return ""
 
 
 #: Nouns that ask what someone does for a living.
@@ -465,6 +511,11 @@ class Rephraser:
         job = _occupation(words, memory)
         if job:
             return [Reading(job, True)]
+        remark = _remark(words, state) if memory.get("last_story") or \
+            state in ("choosing_story", "after_story", "offer_story", "offer_chosen", "telling") or \
+            set(words) & {"story", "stories", "tale", "it", "that", "this"} else ""
+        if remark:
+            return [Reading(remark, True)]
         question = self._question(words, memory, text.rstrip().endswith("?"))
         if question:
             out.append(Reading(question, True))
@@ -695,8 +746,9 @@ class Rephraser:
                    w not in ("gesture", "gestures", "move", "movement", "sign", "thing", "for")]
         if not content or len(content) > 3 or content[0] in ("something", "anything", "another", "some"):
             return None
-        if verb == "make" and not have & {"gesture", "move", "movement", "sign", "one"}:
-            return None  # "make me laugh" is no gesture
+        if verb == "make" and not have & {"gesture", "move", "movement", "sign", "one"} and \
+                not (len(content) == 1 and content[0].endswith("ing")):
+            return None  # "make me laugh" is no gesture; a learner's "make waving" is
         if verb == "do" and not have & {"gesture", "move", "movement", "sign", "one", "the"}:
             return None  # "do you know ...", "do more" are no gestures
         # A misspelt label ("the nock one"): the one label one edit away.

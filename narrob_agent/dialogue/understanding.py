@@ -39,6 +39,11 @@ log = logging.getLogger(__name__)
 _DEFINITE = re.compile(r"\b(?:the|that|this|her|his)\b|\w's\b|\b(?:have|has|had|got) (?:a |an |any )?[a-z]+\??$",
                        re.IGNORECASE)
 
+#: A question about what "that" / "this" / "it" (one, gesture, move) means.
+_MEANING = re.compile(r"^(?:so |and |but |ok |okay )?(?:what|wat|wot|whats) (?:(?:does |do |did |is |s )?"
+                      r"(?:that|this|it|thet|dat)(?: one| gesture| move| sign)? (?:mean|means|meaning)\b|"
+                      r"(?:mean|means|meaning)(?: of)? (?:that|this|it)\b)", re.IGNORECASE)
+
 #: The states where "it is Emma" or a bare "oliver" answers "what is your name?".
 NAME_STATES = frozenset({"greeting", "asking_name"})
 
@@ -118,6 +123,11 @@ class Understanding:
         if self.rephraser and corrected != light and not any(r.first for r in rephrased):
             rephrased += self.rephraser.rewrite(corrected, memory, state)
 
+        gesture = memory.get("last_gesture") or ""
+        if gesture and memory.get("last_kind") == "gesture" and _MEANING.search(light):
+            # "what does that mean?", a learner's "what mean this gesture": the gesture just
+            # shown or talked about (never a story's thing the describer would find).
+            add(f"what does the {gesture} gesture mean")
         first = [r.text for r in rephrased if r.first]
         describer = self.describer if _DEFINITE.search(f"{light} {corrected}") or self._possessive(light) or \
             any(_DEFINITE.search(t) for t in first) else None

@@ -37,7 +37,7 @@ def _ask(engine, *turns):
 @pytest.mark.parametrize("turns, want", [
     (("what age is the old king?",), "does not say how old King Aldric is, but he is an old king"),
     (("tell me about the castle story", "how old was the little girl"), "how old Pip is, but she is a small girl"),
-    (("is the grandmother old",), "does not say how old Grandma Nell is"),
+    (("is the grandmother old",), "does not say how old Grandma Nell is, but she is a grandmother"),
     (("how old is Rowan's sister?",), "There is no sister of Princess Rowan"),
     (("does Sam have a brother",), "There is no brother of Sam"),
 ])
@@ -122,3 +122,54 @@ def test_an_age_said_of_nobody_in_the_story_is_not_the_princess(engine):
 
 def test_the_boy_is_never_an_old_man(engine):
     assert "Bram" not in _ask(engine, "tell me about the shoe story", "who is the boy").reply
+
+
+# -- the kinds the role-play still failed after the first fixes ---------------------------------
+
+@pytest.mark.parametrize("turns, want", [
+    (("tell me about the castle story", "is nice story"), "glad you liked it"),
+    (("tell me about the kitten story", "that tale was really dull"), "sorry"),
+    (("tell me a story", "so boring"), "sorry"),
+    (("my little brother loves stories",), "Shall I tell you a story"),
+])
+def test_a_remark_on_how_a_story_was_liked(engine, turns, want):
+    result = _ask(engine, *turns)
+    assert want in result.reply and result.understood
+
+
+@pytest.mark.parametrize("text", ["good evening", "thanks", "it was scary"])
+def test_greetings_thanks_and_moods_are_no_liking(engine, text):
+    assert "liked it" not in _ask(engine, "tell me about the castle story", text).reply
+
+
+def test_a_choice_with_a_hedge_after_it(engine):
+    result = _ask(engine, "tell me a story", "the kitten one i reckon")
+    assert [str(a) for a in result.actions] == ["StartNarration('LostKitten')"]
+
+
+@pytest.mark.parametrize("first, then, want", [
+    ("do a bowing one", "so what does that mean?", 'The gesture "bow" means'),
+    ("show me the cry gesture", "what means this", 'The gesture "cry" means'),
+])
+def test_what_that_means_after_a_gesture(engine, first, then, want):
+    assert _ask(engine, "tell me about the castle story", first, then).reply.startswith(want)
+
+
+@pytest.mark.parametrize("turns, want", [
+    (("tell me about the shoe story", "who is the man old"), "Old Bram"),      # the adjective after its noun
+    (("tell me about the kitten story", "who is the boy in story"), "Sam"),    # "in story": the one talked about
+    (("where went Mira",), "Mira"),                                            # the verb before its subject
+    (("why the king was worried",), "lake was rising"),                        # the auxiliary after the subject
+])
+def test_learner_word_order(engine, turns, want):
+    assert want in _ask(engine, *turns).reply
+
+
+@pytest.mark.parametrize("text, gesture", [("please make knocking", "KnockGesture"),
+                                           ("you can show me gesture of thinking", "ThinkGesture")])
+def test_a_learners_gesture_request(engine, text, gesture):
+    assert [a.gesture for a in _ask(engine, text).actions if hasattr(a, "gesture")] == [gesture]
+
+
+def test_a_trailing_lol_is_dropped(engine):
+    assert "because she was cold" in _ask(engine, "why did pip cry lol").reply
