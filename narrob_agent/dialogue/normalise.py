@@ -41,7 +41,7 @@ CHAT_WORDS: dict[str, str] = {
     "wut": "what", "whos": "who is", "wheres": "where is", "hows": "how is", "howre": "how are",
     "thats": "that is", "theres": "there is", "lets": "let us", "its": "it is",
     "gonna": "going to", "wanna": "want to", "gotta": "have to", "gimme": "give me",
-    "lemme": "let me", "dunno": "do not know", "idk": "i do not know", "nvm": "never mind",
+    "lemme": "let me", "dunno": "do not know", "idk": "i do not know", "idc": "i do not care", "nvm": "never mind",
     "nevermind": "never mind", "cya": "see you", "bbl": "goodbye", "gn": "good night",
     "gm": "good morning", "hru": "how are you", "wbu": "what about you", "abt": "about",
     "b4": "before", "2day": "today", "2moro": "tomorrow", "luv": "love", "gud": "good",

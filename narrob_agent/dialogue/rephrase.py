@@ -70,6 +70,9 @@ TRAILING = frozenset("then now please pls plz again thanks thank too ok okay may
                      "instead first".split())
 #: Adverbs that end a question and change nothing it asks.
 HEDGES = frozenset("exactly actually really precisely anyway honestly lol lmao haha hehe xd".split())
+#: Two-word hedges that end a request and change nothing it asks.
+_TAIL_HEDGES = [["or", "something"], ["or", "whatever"], ["or", "anything"], ["or", "so"], ["i", "guess"],
+                ["i", "suppose"], ["i", "reckon"], ["i", "think"]]
 #: Property words of a story question, in order of precedence, with the canonical request.
 PROPERTIES: tuple[tuple[frozenset[str], str], ...] = (
     (frozenset("gesture gestures move moves movement movements motion motions action actions "
@@ -501,6 +504,12 @@ class Rephraser:
         hedged = len(words)
         while len(words) > 2 and words[-1] in HEDGES:
             words = words[:-1]  # "what are you exactly?", "who is the owl actually"
+        while len(words) > 3 and words[-2:] in _TAIL_HEDGES:
+            words = words[:-2]  # "can you dance or something", "the castle one i suppose"
+        # A filler "like" after a subject or modal ("can you like dance", "it was like boring").
+        words = [w for i, w in enumerate(words) if not (w == "like" and 1 < i < len(words) - 1 and (
+            words[i - 1] in ("you", "u") and words[i - 2] in ("can", "could") or
+            words[i - 1] in ("was", "is", "just", "so")))]
         if len(words) < hedged:
             out.append(Reading(" ".join(words), True))
         again = self._same_again(words, memory)

@@ -173,3 +173,23 @@ def test_a_learners_gesture_request(engine, text, gesture):
 
 def test_a_trailing_lol_is_dropped(engine):
     assert "because she was cold" in _ask(engine, "why did pip cry lol").reply
+
+
+@pytest.mark.parametrize("text", ["whatever", "meh", "idc"])
+def test_indifference_is_offered_something_not_an_apology(engine, text):
+    result = _ask(engine, "hello", text)
+    assert result.understood and "story" in result.reply
+
+
+@pytest.mark.parametrize("text, want", [
+    ("could you like sing or something", "sing"),             # a filler "like" and a tail hedge
+    ("who is the guard i guess", "Tomas the guard"),
+])
+def test_fillers_and_tail_hedges_are_dropped(engine, text, want):
+    result = _ask(engine, text)
+    assert result.understood and want in result.reply.lower() + result.reply
+
+
+@pytest.mark.parametrize("text, want", [("do you like me", "like you"), ("would you like a story", "Which story")])
+def test_like_as_a_verb_stays(engine, text, want):
+    assert want in _ask(engine, text).reply
