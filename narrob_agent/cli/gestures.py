@@ -42,13 +42,15 @@ def map_cmd(source_spec: str, output: str | None, mirror: bool, variant: str, fi
     if sys.platform.startswith("linux"):
         # glibc gives every freed array over 32 MB back to the kernel, and the next one is
         # faulted in again page by page: a third of this command's time on a long file.
-        # This process ends after the map, so freed memory is kept for reuse instead.
+        # This process ends after the map, so freed memory is kept for reuse instead, in one
+        # heap for all threads (each thread's own heap would be fresh pages again).
         import ctypes
 
         try:
             libc = ctypes.CDLL(None)
             libc.mallopt(-3, 1 << 30)   # M_MMAP_THRESHOLD: up to 1 GB from the heap
             libc.mallopt(-1, 1 << 31)   # M_TRIM_THRESHOLD: keep freed heap memory
+            libc.mallopt(-8, 1)         # M_ARENA_MAX: the pieces' threads share the main heap
         except (OSError, AttributeError):  # another C library: no such tuning, nothing lost
             pass
     source = open_source(source_spec, keep_untracked=True)
