@@ -119,7 +119,7 @@ _PHASES = """
 import ctypes, os, sys, time
 t0, c0 = time.perf_counter(), time.process_time()
 os.environ["OPENBLAS_NUM_THREADS"] = "1"                  # as narrob map has it
-ctypes.CDLL(None).mallopt(-3, 1 << 30), ctypes.CDLL(None).mallopt(-1, 1 << 31)
+ctypes.CDLL(None).mallopt(-3, 1 << 30), ctypes.CDLL(None).mallopt(-1, 1 << 31), ctypes.CDLL(None).mallopt(-8, 1)
 from narrob_agent.gestures import GesturePipeline, open_source
 from narrob_agent.gestures.pipeline import map_to_jsonl
 marks = [("imports", time.perf_counter(), time.process_time())]
