@@ -71,6 +71,8 @@ _NAME_FRAMES = (
 )
 
 
+#: Who a user tells or shows something to ("show the class a sad gesture"): never an entity.
+_AUDIENCE = frozenset("class pupils students kids audience group everyone everybody".split())
 _AUX = frozenset("does do did will can could would should may might".split())
 #: Modifiers that say a person's age.
 _AGE_OF_MODIFIER = {"old": "old", "elderly": "old", "aged": "old", "ancient": "old", "young": "young",
@@ -540,7 +542,7 @@ class Describer:
             while post and (post[-1] in _DET or post[-1] in _POST):
                 post = post[:-1]
         head = self._spelt(pre[-1])
-        if head in _STOP or head in _STORY_WORDS or head in _NOT_ENTITY:
+        if head in _STOP or head in _STORY_WORDS or head in _NOT_ENTITY or head in _AUDIENCE:
             return None
         others = [w for w in pre[:-1] + post if w not in _STOP]
         gender = self._gender(head)

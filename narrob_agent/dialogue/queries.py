@@ -60,6 +60,7 @@ QUERIES: dict[str, tuple[str, ...]] = {
     # A character's age and trade, from what the story and the ontology say of it.
     "character_age": ("text",),
     "character_role": ("text", "asked"),
+    "character_feelings": ("text", "question"),
 }
 
 _VALENCE: dict[str, float] = {}
@@ -139,6 +140,9 @@ MOOD_WORDS = {
 _MOOD_OF = {w: m for m, words in MOOD_WORDS.items() for w in words.split()}
 _MOOD_ADJ = {"sadness": "sad", "joy": "happy", "fear": "scary", "anger": "angry", "surprise": "surprising",
              "disgust": "disgusting", "neutral": "calm"}
+#: How a person feels each emotion ("scary" is a story's, "afraid" a person's).
+_FEEL_ADJ = {"sadness": "sad", "joy": "happy", "fear": "afraid", "anger": "angry", "surprise": "surprised",
+             "disgust": "disgusted"}
 _SHORT = frozenset(["short", "shortest", "quick", "quickest", "brief", "little", "small", "tiny", "young", "kids", "children", "child", "old", "olds", "toddler", "toddlers", "class"])
 _LONG = frozenset(["long", "longest", "big", "biggest", "older"])
 _LIKE_FILLER = frozenset(["a", "an", "the", "one", "ones", "story", "stories", "tale", "tales", "about", "with", "of", "for", "please", "me", "us", "something", "some", "any", "that", "is", "are", "has", "have", "there", "which", "your", "my", "our", "year", "years", "who", "where", "kind", "really", "very", "bit", "in", "by", "and", "or", "to", "nice", "good",
@@ -622,6 +626,41 @@ class KBQueries:
             return [f"The story does not say how old {c.label} is, but {subject} is {article} {age} {kind}."]
         return [f"The story does not say how old {c.label} is."]
 
+    def q_character_feelings(self, text, question):
+        """How a character feels in its story, from the moods the annotator gave the sentences
+        that name it: at the moment ``question`` asks about ("when Milo is lost") when a
+        sentence answers it with a mood, else each mood in the story's order with its first
+        sentence."""
+        c = self._character(text)
+        if c is None:
+            return []
+        story = self._lookup(c.story) if c.story else None
+        prof = self._profiles_get(story) if story is not None else None
+        if prof is None:
+            return []
+        label_words = re.findall(r"[A-Za-z]+", c.label)
+        names = [w for w in label_words if w[:1].isupper() and w.lower() not in _TITLES] or \
+            [w for w in label_words if w.lower() != "the"][-1:]
+        names += [w for w in label_words if w.lower() in _TITLES - {"the", "old"} and w not in names]
+        pattern = re.compile(r"\b(?:" + "|".join(re.escape(n) for n in names) + r")\b", re.IGNORECASE)
+        subject, _obj = self._pronoun(c)
+        if str(question).strip():
+            _score, said = prof.scored_answer(f"how does {c.label} feel {question}", names, exclude=label_words)
+            for sentence in said:
+                i = prof.sentences.index(sentence) if sentence in prof.sentences else -1
+                if i >= 0 and prof.moods[i] not in ("", "neutral"):
+                    return [f"{c.label} feels {_FEEL_ADJ.get(prof.moods[i], prof.moods[i])} then: "
+                            f"{sentence.strip().rstrip('.')}"]
+        seen: dict[str, str] = {}
+        for sentence, mood in zip(prof.sentences, prof.moods):
+            if mood not in ("", "neutral") and mood not in seen and pattern.search(sentence):
+                seen[mood] = sentence.strip()
+        if not seen:
+            return [f"The story does not say much about how {c.label} feels"]
+        parts = [f"{_FEEL_ADJ.get(m, m)} (\"{s}\")" for m, s in list(seen.items())[:3]]
+        said = parts[0] if len(parts) == 1 else ", ".join(parts[:-1]) + " and then " + parts[-1]
+        return [f"In the story {c.label} feels {said}"]
+
     def q_character_role(self, text, asked):
         """What a character does for a living: its kind when that is a trade or a rank ("Old
         Bram is the cobbler, ..."), not a relative, a child or an animal. ``asked`` "job" (a
@@ -885,10 +924,36 @@ class KBQueries:
         rows = [(s, p) for s, p in rows if p is not None]
         if not rows:
             return []
+        said = _words(which)
+        mood = self._superlative_mood(said)
+        if mood:
+            # "the happiest", "the most frightening", "the least scary": by the stories' mean
+            # score of that emotion over their sentences.
+            least = "least" in said
+            s, p = (min if least else max)(rows, key=lambda sp: sp[1].mood_means().get(mood, 0.0))
+            at = next(i for i, w in enumerate(said) if w.endswith("est") or w in ("most", "least"))
+            phrase = " ".join(said[at:at + (2 if said[at] in ("most", "least") else 1)])
+            return [f"The {phrase} of my stories is {s.label}"]
+        if not {"shortest", "longest", "short", "long", "max", "min"} & set(said):
+            return []
         longest = which.strip().lower() in ("longest", "long", "max")
         s, p = (max if longest else min)(rows, key=lambda sp: sp[1].n_sentences)
         minutes = max(1, round(p.minutes))
         return [f"{s.label}, with {p.n_sentences} sentences (about {minutes} minute{'s' if minutes != 1 else ''})"]
+
+    def _superlative_mood(self, words: list[str]) -> str:
+        """The emotion a superlative asks about ("happiest", "most frightening", "least
+        scary"), or ""."""
+        wn = self._wn()
+        for i, w in enumerate(words):
+            base = ""
+            if w.endswith("est") and wn is not None:
+                base = wn.morphy(w, "a") or ""
+            elif i > 0 and words[i - 1] in ("most", "least"):
+                base = w
+            if base and base in _MOOD_OF:
+                return _MOOD_OF[base]
+        return ""
 
     def q_story_gestures(self, story):
         _s, prof = self._profile(story)

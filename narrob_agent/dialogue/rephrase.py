@@ -241,6 +241,46 @@ def _remark(words: list[str], state: str) -> str:
     return ""
 
 
+_FEEL_Q = (re.compile(r"^(?:how|what) (?:does|did|do|is|was) (?P<who>.+?) (?:feel|feeling|feels)"
+                     r"(?: (?:when|after|while|as|at the end|in the end) ?(?P<when>.*))?$"),
+           re.compile(r"^(?:what|which) (?:emotions?|feelings?|moods?) (?:does|did|do|is|was) (?P<who>.+?) "
+                      r"(?:feel|have|show|experience|go through|feeling|having|showing)(?P<when>)$"),
+           re.compile(r"^how (?:is|was) (?P<who>.+?) feeling(?P<when>)$"))
+
+
+def _feeling_of(words: list[str]) -> str:
+    """A question about how someone in a story feels ("what emotions does Mira feel", "how
+    did Sam feel when Milo was lost") as ``how does X feel [when ...]``; never about the
+    robot or the user."""
+    said = " ".join(words)
+    for frame in _FEEL_Q:
+        m = frame.match(said)
+        if m is None:
+            continue
+        who = m.group("who")
+        if set(who.split()) & {"you", "u", "i", "we", "it", "this", "that", "story", "tale"}:
+            return ""
+        when = (m.group("when") or "").strip()
+        return f"how does {who} feel" + (f" when {when}" if when else "")
+    return ""
+
+
+#: Superlatives of a story's mood ("the happiest", "the most frightening", "the least scary").
+_MOOD_SUPERLATIVE = re.compile(r"\b(?:(?:most|least) (?:scary|frightening|sad|happy|funny|cheerful|gloomy|spooky|exciting|"
+                               r"calm|calming|peaceful|angry)|happiest|saddest|scariest|funniest|spookiest|gloomiest|"
+                               r"calmest)\b")
+
+
+def _superlative(words: list[str]) -> str:
+    """A question that asks which story is the happiest, the saddest, the least scary, as
+    ``story extreme SUPERLATIVE`` (queries.story_extreme); "" for anything else."""
+    said = " ".join(words)
+    if not set(words) & {"story", "stories", "tale", "tales", "one", "ones"} or not set(words) & (_WH | {"tell"}):
+        return ""
+    m = _MOOD_SUPERLATIVE.search(said)
+    return f"story extreme {m.group(0)}" if m else ""
+
+
 #: Nouns that ask what someone does for a living.
 _WORK = frozenset("job jobs occupation profession trade career work living".split())
 #: The words of a question about work that are not the person asked about.
@@ -520,6 +560,12 @@ class Rephraser:
         job = _occupation(words, memory)
         if job:
             return [Reading(job, True)]
+        feeling = _feeling_of(words)
+        if feeling:
+            return [Reading(feeling, True)]
+        extreme = _superlative(words)
+        if extreme:
+            return [Reading(extreme, True)]
         remark = _remark(words, state) if memory.get("last_story") or \
             state in ("choosing_story", "after_story", "offer_story", "offer_chosen", "telling") or \
             set(words) & {"story", "stories", "tale", "it", "that", "this"} else ""
@@ -773,7 +819,9 @@ class Rephraser:
         if len(near) == 1:
             content = [near[0]]
         # Tried after the sentence itself: a gesture it names as said is answered as said.
-        return Reading(f"show me the {' '.join(content)} gesture", False)
+        # "a sad gesture" keeps its article: a gesture by what it shows, not one named so.
+        article = "a" if rest[:1] in (["a"], ["an"]) and "gesture" in have else "the"
+        return Reading(f"show me {article} {' '.join(content)} gesture", False)
 
     def _follow_up(self, words: list[str], memory: Mapping[str, str]) -> str:
         """ "and her father?", "what about the cat?": the thing asked about, found by its name

@@ -132,8 +132,10 @@ class Understanding:
         describer = self.describer if _DEFINITE.search(f"{light} {corrected}") or self._possessive(light) or \
             any(_DEFINITE.search(t) for t in first) else None
         for text in first:
-            if describer is not None and d is not None and self.rephraser is not None and text.startswith("what is the job of"):
-                # "what is the job of the old man": the man described, then as said.
+            if describer is not None and d is not None and self.rephraser is not None and \
+                    text.startswith(("what is the job of", "how does ")):
+                # "what is the job of the old man", "how does the boy feel": the person
+                # described, then as said.
                 add(describer.rewrite(text, d.lexicon, memory, self.rephraser.story))
             add(text)
         if describer is not None and d is not None and self.rephraser is not None:

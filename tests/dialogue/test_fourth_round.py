@@ -193,3 +193,29 @@ def test_fillers_and_tail_hedges_are_dropped(engine, text, want):
 @pytest.mark.parametrize("text, want", [("do you like me", "like you"), ("would you like a story", "Which story")])
 def test_like_as_a_verb_stays(engine, text, want):
     assert want in _ask(engine, text).reply
+
+
+@pytest.mark.parametrize("turns, want", [
+    (("how did Princess Rowan feel",), "In the story Princess Rowan feels afraid"),
+    (("tell me about the kitten story", "what feelings does the boy have"), "In the story Sam feels sad"),
+    (("how does Sam feel when the kitten is lost",), "Sam feels sad then"),
+])
+def test_how_a_character_feels_from_the_story_moods(engine, turns, want):
+    assert _ask(engine, *turns).reply.startswith(want)
+
+
+def test_how_you_feel_is_still_the_robots_own(engine):
+    assert "In the story" not in _ask(engine, "how are you feeling").reply
+
+
+@pytest.mark.parametrize("text, want", [
+    ("which of your stories is the scariest?", "The scariest of my stories is The Storm at Greywater Castle"),
+    ("what is the most frightening tale", "The most frightening of my stories is The Storm at Greywater Castle"),
+])
+def test_the_story_with_the_most_of_a_mood(engine, text, want):
+    assert _ask(engine, text).reply.startswith(want)
+
+
+def test_a_gesture_by_its_mood_for_an_audience(engine):
+    result = _ask(engine, "could you show the pupils a sad gesture")
+    assert [a.gesture for a in result.actions if hasattr(a, "gesture")] == ["cry"]
