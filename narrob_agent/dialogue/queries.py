@@ -780,7 +780,10 @@ class KBQueries:
             return found
 
         asked = {lemma(w) for w in _words(question)} - _NOT_CONCEPT - names
-        if story is not None and asked:
+        # An event's description says how a change came about ("why did Milo get lost"), not
+        # why someone chose to act ("why did Mira give the shoe back").
+        change = re.search(r"(?i)\b(?:get|gets|got|become|became|is|was|were|are|be)\b", question) is not None
+        if story is not None and asked and change:
             for name in story.related:
                 event = self._lookup(name)
                 if event is None or event.kind != "Event" or not event.description:
@@ -790,10 +793,26 @@ class KBQueries:
                 # An event named by a clause (a verb said in its inflected form: "gets lost").
                 if words and words <= asked and any(lemma(w) != w for w in said):
                     return event.description.strip()
+        feeling = sum(_valence(w) for w in _words(question))
         if focus is not None and focus.description and re.search(r"(?i)\bbecause\b|\bso that\b", focus.description):
-            if any(abs(_valence(w)) >= 1.0 for w in _words(question)):
+            tone = sum(_valence(w) for w in _words(re.split(r"(?i)\bbecause\b|\bso that\b", focus.description)[0]))
+            if abs(feeling) >= 1.0 and tone * feeling >= 0:  # "sad because" answers "cry", not "smile"
                 said = focus.description.strip()
                 return f"{focus.label[:1].upper()}{focus.label[1:]}: {said}"
+        if focus is not None and story is not None and abs(feeling) >= 1.0:
+            # A feeling is caused by what happens to the character that feels the same way:
+            # "why did Milo cry" -> the event "Milo gets lost".
+            best = None
+            for name in story.related:
+                event = self._lookup(name)
+                if event is None or event.kind != "Event" or not event.description or not (
+                        event.name in focus.related or focus.name in event.related):
+                    continue
+                tone = sum(_valence(w) for w in _words(event.label))
+                if tone * feeling > 0 and (best is None or abs(tone) > best[0]):
+                    best = (abs(tone), event.description.strip())
+            if best is not None:
+                return best[1]
         return ""
 
     def q_story_like(self, text):
