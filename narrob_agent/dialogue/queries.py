@@ -138,6 +138,8 @@ MOOD_WORDS = {
     "disgust": "disgusting gross",
 }
 _MOOD_OF = {w: m for m, words in MOOD_WORDS.items() for w in words.split()}
+#: Words that ask for a calm story (the least fear, anger and sadness).
+_CALM = frozenset("calm gentle quiet peaceful relaxing soothing soft sleepy cosy cozy restful".split())
 _MOOD_ADJ = {"sadness": "sad", "joy": "happy", "fear": "scary", "anger": "angry", "surprise": "surprising",
              "disgust": "disgusting", "neutral": "calm"}
 #: How a person feels each emotion ("scary" is a story's, "afraid" a person's).
@@ -833,7 +835,14 @@ class KBQueries:
         said = False
         for w in words:
             before = dict(score)
-            if w in _MOOD_OF:
+            if w in _CALM:
+                # A calm story: the least of fear, anger and sadness over its sentences.
+                upset = {s.name: sum(p.mood_means().get(m, 0.0) for m in ("fear", "anger", "sadness")) for s, p in profs}
+                most = max(upset.values()) or 1.0
+                for name, v in upset.items():
+                    score[name] += 1.0 - v / most
+                said = True
+            elif w in _MOOD_OF:
                 mood = _MOOD_OF[w]
                 means = {s.name: p.mood_means().get(mood, 0.0) for s, p in profs}
                 best = max(means.values())

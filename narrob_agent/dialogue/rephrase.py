@@ -178,7 +178,8 @@ EVALUATIVE = frozenset("would will be is sounds seems best nice great good fine 
 #: Words of thanks, and of leave-taking, that may share one turn ("thank you, goodbye").
 _THANKS = frozenset("thank thanks thx ty cheers ta you very much so lot a many robot".split())
 _BYE = ("bye", "goodbye", "good bye", "bye bye", "see you", "see ya", "farewell", "good night", "that is all",
-        "that will be all", "that is it", "have to go", "got to go", "must go", "gotta go", "later")
+        "that will be all", "that is it", "have to go", "got to go", "must go", "gotta go", "later", "night night",
+        "nighty night", "sweet dreams", "sleep well", "sleep tight", "night")
 
 
 def _thanks_and_bye(words: list[str], bot: str) -> bool:
@@ -239,6 +240,42 @@ def _remark(words: list[str], state: str) -> str:
     if score <= -0.3:
         return "i did not like it"
     return ""
+
+
+#: Someone else's question or wish passed on ("Noah asks ...", "my son wants to know if ...").
+_RELAYED = re.compile(r"^(?:(?:my|our|the) [a-z]+(?: [a-z]+)?|he|she|they|[a-z]+) (?:asks|asked|says|said|wants to know|"
+                      r"is asking|was asking|wonders|is wondering|would like to know|wanted to know)(?: me| you)?"
+                      r"(?: (?P<if>if|whether))?(?: that)? (?P<rest>.+)$")
+
+
+def _relayed(words: list[str]) -> str:
+    """A question passed on for someone else, as the question itself ("noah asks who helped
+    milo" -> "who helped milo"; "he is asking if you are tired" -> "are you tired"); ""."""
+    m = _RELAYED.match(" ".join(words))
+    if m is None or words[0] in ("i", "you", "it", "what", "who", "which", "how", "why", "where", "when"):
+        return ""
+    rest = m.group("rest")
+    if m.group("if"):
+        # "if you are tired" -> "are you tired", "if the owl can talk" -> "can the owl talk"
+        q = re.match(r"^(you|i|we|he|she|they|it|the [a-z]+|[a-z]+) (are|is|am|was|were|can|could|will|would|do|does|"
+                     r"did|have|has) (.+)$", rest)
+        if q is not None:
+            rest = f"{q.group(2)} {q.group(1)} {q.group(3)}"
+    return rest if len(rest.split()) >= 2 else ""
+
+
+#: A gesture asked for by the feeling it shows ("what is the sad move", "which gesture is happy").
+_GESTURE_MOOD = re.compile(r"^(?:what|whats|which) (?:is|are|s)? ?(?:the|a|your)? ?(?P<mood>sad|happy|angry|scared|"
+                           r"afraid|surprised|disgusted|joyful|cheerful|unhappy|frightened) (?:gesture|gestures|move|moves|"
+                           r"sign|signs|motion|motions)$|"
+                           r"^(?:what|which) (?:gesture|gestures|move|moves|sign|signs) (?:is|are|looks?|seems?) "
+                           r"(?P<mood2>sad|happy|angry|scared|afraid|surprised|disgusted|joyful|cheerful|unhappy|frightened)$")
+
+
+def _gesture_by_mood(words: list[str]) -> str:
+    """ "what is the sad move", "which gesture is happy" as ``which gestures show MOOD``."""
+    m = _GESTURE_MOOD.match(" ".join(words))
+    return f"which gestures show {m.group('mood') or m.group('mood2')}" if m else ""
 
 
 _FEEL_Q = (re.compile(r"^(?:how|what) (?:does|did|do|is|was) (?P<who>.+?) (?:feel|feeling|feels)"
@@ -560,6 +597,15 @@ class Rephraser:
         job = _occupation(words, memory)
         if job:
             return [Reading(job, True)]
+        relayed = _relayed(words)
+        if relayed:
+            # "Noah asks who helped Milo", "he is asking if you are tired": the question
+            # itself, read again as said (a child's question passed on by a parent).
+            inner = self.rewrite(relayed, memory, state)
+            return [*(r for r in inner if r.first), Reading(relayed, True), *(r for r in inner if not r.first)]
+        gesture_mood = _gesture_by_mood(words)
+        if gesture_mood:
+            return [Reading(gesture_mood, True)]
         feeling = _feeling_of(words)
         if feeling:
             return [Reading(feeling, True)]
@@ -744,6 +790,11 @@ class Rephraser:
         verb = core[verb_at]
         rest = core[verb_at + 1:]
         if verb in HEAR_VERBS:
+            if verb == "have" and rest[:1] in (["something"], ["anything"]) and len(rest) > 1 and \
+                    "you" in before and rest[1] not in ("to", "for", "else"):
+                # "do you have something calm for him": a story like that
+                like = rest[1:next((i for i, w in enumerate(rest) if w in ("for", "to", "that") and i > 0), len(rest))]
+                return Reading(f"tell me a {' '.join(like)} story", True)
             if verb == "have" and not (set(rest) & {"story", "tale", "one"}):
                 return None
             if verb == "have" and not set(before) & {"i", "we", "us", "me"}:

@@ -221,3 +221,28 @@ def test_the_story_with_the_most_of_a_mood(engine, text, want):
 def test_a_gesture_by_its_mood_for_an_audience(engine):
     result = _ask(engine, "could you show the pupils a sad gesture")
     assert [a.gesture for a in result.actions if hasattr(a, "gesture")] == ["cry"]
+
+
+@pytest.mark.parametrize("text, want", [
+    ("my grandson asks who rang the bell", "Tomas"),                 # a question passed on
+    ("she is asking if you know the owl", "owl"),                    # "if" + a statement: its question
+])
+def test_a_question_passed_on_for_someone_else(engine, text, want):
+    result = _ask(engine, text)
+    assert result.understood and want in result.reply
+
+
+@pytest.mark.parametrize("text, want", [("what's the angry move", "To show angry"),
+                                        ("which gesture looks happy", "To show happy")])
+def test_a_gesture_asked_for_by_its_feeling(engine, text, want):
+    assert _ask(engine, text).reply.startswith(want)
+
+
+def test_something_calm_is_the_calmest_story(engine):
+    result = _ask(engine, "do you have anything peaceful for the kids")
+    assert [str(a) for a in result.actions] == ["StartNarration('LostKitten')"]
+
+
+@pytest.mark.parametrize("text", ["thanks, sweet dreams", "thank you robot, nighty night"])
+def test_a_bedtime_farewell_after_thanks(engine, text):
+    assert "Goodbye" in _ask(engine, text).reply
