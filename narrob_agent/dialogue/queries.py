@@ -762,12 +762,12 @@ class KBQueries:
                     best, best_prof = scored, prof
         if re.match(r"(?i)\s*why\b", question) and not (best[1] and states_cause(" ".join(best[1]))):
             # No sentence of the story says why: the cause the ontology gives, if any.
-            cause = self._why_known(question, focus, chosen, best_prof)
+            cause = self._why_known(question, focus, chosen, best_prof, " ".join(best[1]))
             if cause:
                 return [cause]
         return [" ".join(best[1])] if best[1] else []
 
-    def _why_known(self, question, focus, story, prof):
+    def _why_known(self, question, focus, story, prof, told=""):
         """The ontology's cause of what a why-question asks, when the story's sentences give
         none: an event of the story named by the question's words ("why did Milo get lost":
         the event "Milo gets lost"), else, for a feeling ("why did the Queen cry"), the
@@ -782,10 +782,7 @@ class KBQueries:
             return found
 
         asked = {lemma(w) for w in _words(question)} - _NOT_CONCEPT - names
-        # An event's description says how a change came about ("why did Milo get lost"), not
-        # why someone chose to act ("why did Mira give the shoe back").
-        change = re.search(r"(?i)\b(?:get|gets|got|become|became|is|was|were|are|be)\b", question) is not None
-        if story is not None and asked and change:
+        if story is not None and asked:
             for name in story.related:
                 event = self._lookup(name)
                 if event is None or event.kind != "Event" or not event.description:
@@ -814,7 +811,8 @@ class KBQueries:
                 if tone * feeling > 0 and (best is None or abs(tone) > best[0]):
                     best = (abs(tone), event.description.strip())
             if best is not None:
-                return best[1]
+                # The cause, then the moment the story tells it ("... Milo began to cry.").
+                return f"{best[1]} {told}".strip() if told and told not in best[1] else best[1]
         return ""
 
     def q_story_like(self, text):

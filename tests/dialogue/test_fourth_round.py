@@ -51,7 +51,7 @@ def test_a_third_persons_age_or_a_relative_nobody_is(engine, turns, want):
     (("tell me about the castle story", "why did the girl cry"), "because she was cold", "stopped crying"),
     (("why was the queen weeping",), "sad because she lost", "Your Majesty"),
     (("why did the kitten get lost?",), "cannot find his way back", "Milo is lost"),
-    (("why was Milo crying",), "cannot find his way back", "path was quiet"),  # a feeling: its event
+    (("why was Milo crying",), "cannot find his way back", "Milo is lost"),  # a feeling: its event first
     (("why did the queen smile",), "Mira gives the shoe", "sad because"),      # not the opposite feeling
 ])
 def test_a_why_question_is_answered_by_its_cause(engine, turns, want, not_want):
