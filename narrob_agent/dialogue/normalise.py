@@ -300,6 +300,11 @@ _LEARNER: tuple[tuple[re.Pattern[str], str], ...] = tuple((re.compile(p), r) for
     # "why Milo is crying", "where the kitten was going": the auxiliary after the subject.
     (r"^(where|what|why|how) ((?:the |a )?[a-z]+) (is|was|are|were) ([a-z]+ing|[a-z]+ed|sad|happy|afraid|angry|lost)"
      r"\b", r"\1 \3 \2 \4"),
+    # An embedded question's order ("how old the king is", "why Pip cried"), as said when
+    # passed on for someone else.
+    (r"^(how old|how|what|where|who|which one) ((?:the |a )?[a-z]+) (is|are|was|were)\s*(\?|$)", r"\1 \3 \2\4"),
+    (r"^(why|where|how|when) ((?:the |a )?[a-z]+) ([a-z]+ed|went|ran|came|cried|found|lost|knew|saw)\b",
+     r"\1 did \2 \3"),
     # "how many story": the plural.
     (r"^how many (story|tale|gesture|joke|song|move)\b", r"how many \1s"),
     (r"\bhow many storys\b", "how many stories"),

@@ -34,7 +34,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 from narrob_agent.dialogue.discourse import Entry, Lexicon
-from narrob_agent.dialogue.normalise import english_frequencies
+from narrob_agent.dialogue.normalise import english_frequencies, learner
 
 
 log = logging.getLogger(__name__)
@@ -243,8 +243,8 @@ def _remark(words: list[str], state: str) -> str:
 
 
 #: Someone else's question or wish passed on ("Noah asks ...", "my son wants to know if ...").
-_RELAYED = re.compile(r"^(?:(?:my|our|the) [a-z]+(?: [a-z]+)?|he|she|they|[a-z]+) (?:asks|asked|says|said|wants to know|"
-                      r"is asking|was asking|wonders|is wondering|would like to know|wanted to know)(?: me| you)?"
+_RELAYED = re.compile(r"^(?:(?:my|our|the) [a-z]+(?: [a-z]+)?|he|she|they|[a-z]+) (?:asks?|asked|says?|said|wants? to know|"
+                      r"(?:is|are|was|were) asking|wonders?|(?:is|are) wondering|would like to know|wanted to know)(?: me| you)?"
                       r"(?: (?P<if>if|whether))?(?: that)? (?P<rest>.+)$")
 
 
@@ -255,13 +255,15 @@ def _relayed(words: list[str]) -> str:
     if m is None or words[0] in ("i", "you", "it", "what", "who", "which", "how", "why", "where", "when"):
         return ""
     rest = m.group("rest")
+    if not m.group("if") and rest.split()[0] not in _WH | _QUESTION_AUX | {"why", "when", "whether"}:
+        return ""  # "they say it is good" passes on a remark, not a question
     if m.group("if"):
         # "if you are tired" -> "are you tired", "if the owl can talk" -> "can the owl talk"
         q = re.match(r"^(you|i|we|he|she|they|it|the [a-z]+|[a-z]+) (are|is|am|was|were|can|could|will|would|do|does|"
                      r"did|have|has) (.+)$", rest)
         if q is not None:
             rest = f"{q.group(2)} {q.group(1)} {q.group(3)}"
-    return rest if len(rest.split()) >= 2 else ""
+    return learner(rest) if len(rest.split()) >= 2 else ""
 
 
 #: A gesture asked for by the feeling it shows ("what is the sad move", "which gesture is happy").
@@ -567,6 +569,18 @@ class Rephraser:
             hits = [e for e in hits if e.story == story] or hits
         return hits[0] if len(hits) == 1 else None
 
+    def _base_after_did(self, text: str) -> str:
+        """ "why did Pip cried" (an embedded question put back in order) -> "why did Pip cry":
+        the last verb in its base form (WordNet)."""
+        m = re.match(r"^(.*\bdid (?:the |a )?[a-z]+) ([a-z]+)(.*)$", text)
+        if m is None or self._wordnet is None:
+            return text
+        try:
+            base = self._wordnet().morphy(m.group(2), "v")  # type: ignore[attr-defined]
+        except Exception:  # noqa: BLE001 - no WordNet: as it is
+            return text
+        return f"{m.group(1)} {base}{m.group(3)}" if base else text
+
     # -- frames ---------------------------------------------------------------------------
     def rewrite(self, text: str, memory: Mapping[str, str], state: str = "global") -> list[Reading]:
         """The readings this sentence may mean (see the module docstring), or none."""
@@ -597,7 +611,7 @@ class Rephraser:
         job = _occupation(words, memory)
         if job:
             return [Reading(job, True)]
-        relayed = _relayed(words)
+        relayed = self._base_after_did(_relayed(words))
         if relayed:
             # "Noah asks who helped Milo", "he is asking if you are tired": the question
             # itself, read again as said (a child's question passed on by a parent).

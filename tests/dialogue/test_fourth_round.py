@@ -161,6 +161,7 @@ def test_what_that_means_after_a_gesture(engine, first, then, want):
     (("tell me about the shoe story", "who is the man old"), "Old Bram"),      # the adjective after its noun
     (("tell me about the kitten story", "who is the boy in story"), "Sam"),    # "in story": the one talked about
     (("where went Mira",), "Mira"),                                            # the verb before its subject
+    (("tell me about the castle story", "who is the lady young"), "Pip"),
     (("why the king was worried",), "lake was rising"),                        # the auxiliary after the subject
 ])
 def test_learner_word_order(engine, turns, want):
@@ -224,8 +225,8 @@ def test_a_gesture_by_its_mood_for_an_audience(engine):
 
 
 @pytest.mark.parametrize("text, want", [
-    ("my grandson asks who rang the bell", "Tomas"),                 # a question passed on
-    ("she is asking if you know the owl", "owl"),                    # "if" + a statement: its question
+    ("my grandson is asking how old the king is", "he is an old king"),  # a question passed on
+    ("my pupils ask why Pip cried", "because she was cold"),              # put back in order
 ])
 def test_a_question_passed_on_for_someone_else(engine, text, want):
     result = _ask(engine, text)
