@@ -36,8 +36,9 @@ _NUMBER_BYTES = b"0123456789.-+eE\n"
 
 #: Text read per block (whole lines): the arrays stay in the processor's cache.
 _BLOCK_BYTES = 1 << 20
-#: Fields decoded at once (a few hundred kB of temporaries: they stay in the cache).
-_CHUNK = 1 << 14
+#: Fields decoded at once (temporaries of half a megabyte: they stay in the 2 MB cache, and a
+#: block takes few numpy calls, so two threads seldom wait for the interpreter lock).
+_CHUNK = 1 << 16
 
 
 def _masks() -> tuple[np.ndarray, ...]:
