@@ -68,8 +68,12 @@ def test_many_blocks_read_on_threads_give_the_same_values(monkeypatch):
     rng = np.random.default_rng(5)
     rows = [_numbers(rng, 5) for _ in range(4000)]
     text = "".join(",".join(r) + ",\n" for r in rows).encode()
+    want = np.array([[float(r[c]) for c in (4, 0, 2)] for r in rows])
     got = delimited_columns(text, b",", [4, 0, 2], 5)
-    assert got is not None and np.array_equal(got, np.array([[float(r[c]) for c in (4, 0, 2)] for r in rows]))
+    assert got is not None and np.array_equal(got, want)
+    monkeypatch.setattr(textnum, "_BLOCK_BYTES", 1 << 20)
+    monkeypatch.setattr(textnum, "_CHUNK", 100)           # a block's fields decoded in many chunks
+    assert np.array_equal(delimited_columns(text, b",", [4, 0, 2], 5), want)
     lines = text.splitlines(keepends=True)
     for at in (1, len(lines) // 2, len(lines) - 1):   # one bad line anywhere: the whole text is declined
         assert delimited_columns(b"".join(lines[:at] + [b"1,2,3-,4,5,\n"] + lines[at + 1:]), b",", [2], 5) is None
