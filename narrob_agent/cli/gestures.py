@@ -53,6 +53,12 @@ def map_cmd(source_spec: str, output: str | None, mirror: bool, variant: str, fi
             libc.mallopt(-8, 1)         # M_ARENA_MAX: the pieces' threads share the main heap
         except (OSError, AttributeError):  # another C library: no such tuning, nothing lost
             pass
+    # The process ends after the map: at exit, Python's last collections need not walk every
+    # object it made (0.02 s of a long file's map); the memory goes back to the system at once.
+    import atexit
+    import gc
+
+    atexit.register(gc.freeze)
     source = open_source(source_spec, keep_untracked=True)
     pipe = GesturePipeline(SkeletonMapper(variant, pepper_offsets=pepper_offsets), filter_k=1 if raw else filter_k,
                            spike_m=None if raw else 0.15, mirror=mirror, velocity_limits=not raw)
