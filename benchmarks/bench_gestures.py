@@ -237,7 +237,7 @@ def main() -> None:
              "wall clock and by the child's CPU time (user + system), the steadier figure on a shared machine; "
              "the load average is the 1-minute one before and after the runs (when this ran: "
              f"{os.getloadavg()[0]:.1f} on 2 processors). On this virtual machine the same run's system time "
-             "varies from 0.15 to 1.6 s with the host (first touches of memory, about 21,000 page faults of this "
+             "varies from 0.15 to 1.6 s with the host (first touches of memory, about 17,500 page faults of this "
              "command, 47,000 before the third round: the same in number from run to run, their cost is not), so "
              "the best of three is the figure to compare. The child keeps its bytecode (as an installed "
              "package does); this machine's PYTHONDONTWRITEBYTECODE would otherwise recompile the package at "
@@ -260,7 +260,8 @@ def main() -> None:
     body += ("\n\nLatency: from a frame read off the pipe to its three joint-group commands given to the "
              "robot (mapping, despike, smoothing, mirror, limits, `set_targets`); physics stepping and "
              "rendering excluded. Targets: batch at least 100,000 frames/s, the `narrob map` row 150,000 (issue "
-             "15.4; not reached, `docs/mapping.md` says what is left), streaming p99 under "
+             "15.4; on this shared virtual machine the row moves by a tenth from run to run: `docs/mapping.md` has the "
+             "runs of 2026-12-16 and what is left), streaming p99 under "
              "2 ms.")
     print(body)
     _report.write_section("gestures", "Gestures: mapping throughput and mimic latency", body)
