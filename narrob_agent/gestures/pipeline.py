@@ -313,17 +313,23 @@ PIECE_FRAMES = 8_000
 SEAM_FRAMES = 300
 
 
-def _seams(tracked: np.ndarray) -> list[int]:
-    """Where pieces start: near every :data:`PIECE_FRAMES` frames, at a frame with
+def _seams(tracked: np.ndarray, threads: int = 1) -> list[int]:
+    """Where pieces start: about every :data:`PIECE_FRAMES` frames (as many pieces as a
+    multiple of ``threads``, so that the threads finish together), each at a frame with
     :data:`SEAM_FRAMES` tracked frames before it (a piece runs on when there is none)."""
     n = len(tracked)
     missing = np.concatenate([[0], np.cumsum(~tracked)])
     at = np.arange(SEAM_FRAMES, n - SEAM_FRAMES)
     ok = at[missing[at] == missing[at - SEAM_FRAMES]]
+    count = max(round(n / PIECE_FRAMES), 1)
+    balanced = -(-count // threads) * threads
+    if n / balanced >= PIECE_FRAMES / 2:   # never pieces so small that their lead-ins weigh
+        count = balanced
+    step = n / count
     seams = [0]
-    for want in range(PIECE_FRAMES, n - PIECE_FRAMES // 2, PIECE_FRAMES):
+    for want in (round(step * i) for i in range(1, count)):
         near = int(np.searchsorted(ok, want))
-        if near < len(ok) and ok[near] >= seams[-1] + PIECE_FRAMES // 2:
+        if near < len(ok) and ok[near] >= seams[-1] + step / 2 and ok[near] <= n - step / 2:
             seams.append(int(ok[near]))
     return seams
 
@@ -371,9 +377,10 @@ def map_to_jsonl(source, pipeline: GesturePipeline, write) -> int:
     if validity is None:
         validity = part_valid(pos, conf)
     arrays = (t, pos, quat, conf, oconf, validity)
-    seams = _seams(np.asarray(validity.all(-1)))
+    threads = idle_processors()
+    seams = _seams(np.asarray(validity.all(-1)), threads)
     if len(seams) > 1:
-        _write_behind(write, _in_pieces(pipeline, arrays, seams))
+        _write_behind(write, _in_pieces(pipeline, arrays, seams, threads))
         return len(t)
     commands = pipeline._run(*arrays).commands
     starts = list(range(0, len(t), MAP_BLOCK))
@@ -390,7 +397,7 @@ def map_to_jsonl(source, pipeline: GesturePipeline, write) -> int:
     return len(t)
 
 
-def _in_pieces(pipeline: GesturePipeline, arrays: tuple, seams: list[int]) -> Iterator[bytes]:
+def _in_pieces(pipeline: GesturePipeline, arrays: tuple, seams: list[int], threads: int | None = None) -> Iterator[bytes]:
     """The JSON lines of one run of ``pipeline`` over ``arrays`` (times, positions,
     quaternions, both confidences, part validity), made a piece at a time from each of
     ``seams`` (the first 0), side by side on the idle processors: each piece on a twin of
@@ -418,7 +425,7 @@ def _in_pieces(pipeline: GesturePipeline, arrays: tuple, seams: list[int]) -> It
                               for lo in range(seams[i] - start, ends[i] - start, MAP_BLOCK)]
 
     before: tuple[int, _Trace] | None = None
-    pieces = each_in_order(range(len(seams)), piece)
+    pieces = each_in_order(range(len(seams)), piece, threads)
     try:
         for i, (start, trace, blocks) in enumerate(pieces):
             p = seams[i]
