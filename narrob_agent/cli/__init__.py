@@ -12,7 +12,6 @@ import contextlib
 import importlib
 import io
 import os
-import pkgutil
 import sys
 from typing import NoReturn
 
@@ -128,7 +127,22 @@ class _Group(click.Group):
             _fail(f"{where}{exc.strerror or exc}")
 
 
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        return sorted(set(COMMAND_MODULES) | set(self.commands))
+
+    def get_command(self, ctx: click.Context, name: str) -> click.Command | None:
+        # A command's module is imported when it is asked for (see COMMAND_MODULES).
+        if name not in self.commands and name in COMMAND_MODULES:
+            for command in importlib.import_module(f"{__name__}.{COMMAND_MODULES[name]}").COMMANDS:
+                self.add_command(command)
+        return self.commands.get(name)
+
     def resolve_command(self, ctx: click.Context, args):
+        if args and args[0] not in COMMAND_MODULES and not args[0].startswith("-"):
+            # Not a command: with every command loaded, click's "Did you mean" looks among all.
+            for module in sorted(set(COMMAND_MODULES.values())):
+                for command in importlib.import_module(f"{__name__}.{module}").COMMANDS:
+                    self.add_command(command)
         name, command, rest = super().resolve_command(ctx, args)
         if name != "chat":  # the chat app draws with escapes on purpose
             _safe_streams()
@@ -157,13 +171,13 @@ def main() -> None:
         os.environ["MUJOCO_GL"] = "egl"
 
 
-def _register() -> None:
-    for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
-        if info.name.startswith("_"):
-            continue
-        module = importlib.import_module(f"{__name__}.{info.name}")
-        for command in getattr(module, "COMMANDS", ()):
-            main.add_command(command)
+#: The module of this package that defines each command: a command's module is imported
+#: when the command is run (``narrob map`` loads only ``gestures``), all of them for
+#: ``narrob --help``. ``tests/test_cli_registry.py`` checks it against every module's ``COMMANDS``.
+COMMAND_MODULES = {
+    "annotate": "annotate", "models": "annotate", "chat": "chat", "dialogue": "dialogue", "say": "dialogue",
+    "follow": "follow", "hand": "follow", "map": "gestures", "mimic": "gestures", "pose": "gestures",
+    "playback": "gestures", "compare": "gestures", "kb": "kb", "naoqi-sim": "naoqi", "robot": "robot",
+    "demo": "robot", "serve": "serve", "setup": "system", "doctor": "system", "tell": "tell",
+}
 
-
-_register()
