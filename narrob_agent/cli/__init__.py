@@ -1,9 +1,9 @@
 """The ``narrob`` command: a thin layer over the library.
 
 Each module in this package (one per area: ``robot``, ``gestures``, ``kb`` ...) defines
-``COMMANDS``, a list of click commands that are added to the main group. Modules import
-heavy libraries (mujoco, spaCy, owlready2) inside their commands so that ``narrob --help``
-stays fast.
+``COMMANDS``, a list of click commands that are added to the main group when one of them is
+run (:data:`COMMAND_MODULES` says which module has which). Modules import heavy libraries
+(mujoco, spaCy, owlready2) inside their commands so that ``narrob --help`` stays fast.
 """
 
 from __future__ import annotations
