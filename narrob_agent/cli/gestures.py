@@ -58,6 +58,7 @@ def map_cmd(source_spec: str, output: str | None, mirror: bool, variant: str, fi
     import atexit
     import gc
 
+    atexit.unregister(gc.freeze)   # once, however many maps a process runs (tests do)
     atexit.register(gc.freeze)
     source = open_source(source_spec, keep_untracked=True)
     pipe = GesturePipeline(SkeletonMapper(variant, pepper_offsets=pepper_offsets), filter_k=1 if raw else filter_k,

@@ -74,18 +74,23 @@ def each(items: Sequence[T], work: Callable[[T], R | None], threads: int | None 
 def each_in_order(items: Sequence[T], work: Callable[[T], R], threads: int | None = None) -> Generator[R, None, None]:
     """``work(item)`` of every item on ``threads`` threads (default: the idle processors),
     yielded in order, each as soon as it and those before it are done: the caller uses the
-    first while the next are made. Closing the generator early (a reader gone) drops the
-    items not started; an exception in a thread is raised here, in its place in the order."""
+    first while the next are made, and the threads work at most two items each ahead of it (a
+    slow reader does not gather every result in memory). Closing the generator early (a
+    reader gone) drops the items not started; an exception in a thread is raised here, in its
+    place in the order."""
     count = max(1, min(idle_processors() if threads is None else threads, len(items)))
     results: dict[int, R] = {}
     failed: dict[int, BaseException] = {}
     ready = threading.Condition()
     order = iter(range(len(items)))     # shared: each item is taken once
     stopped = threading.Event()
+    ahead = threading.Semaphore(2 * count)   # items started and not yet handed to the caller
 
     def run() -> None:
-        for i in order:
-            if stopped.is_set():
+        while True:
+            ahead.acquire()
+            i = next(order, None)
+            if i is None or stopped.is_set():
                 return
             try:
                 got = work(items[i])
@@ -110,7 +115,10 @@ def each_in_order(items: Sequence[T], work: Callable[[T], R], threads: int | Non
                     raise failed[i]
                 value = results.pop(i)
             yield value
+            ahead.release()
     finally:
         stopped.set()
+        for _ in workers:   # a thread waiting for room wakes and sees the stop
+            ahead.release()
         for thread in workers:
             thread.join()

@@ -284,17 +284,20 @@ class GesturePipeline:
         if self.mirror:
             smooth = mirror_angles(smooth)
         commands = Commands(np.asarray(times_s, float), self.limiter.run(times_s, smooth), mapped.tracked)
-        return _Trace(commands, stretches, mapped.angles_rad, mapped.valid, held, np.asarray(anyone))
+        return _Trace(commands, stretches, np.asarray(usable) if self.despiker.spike_threshold is not None else None,
+                      mapped.angles_rad, mapped.valid, held, np.asarray(anyone))
 
 
 @dataclass(frozen=True, eq=False)
 class _Trace:
     """A batch run's commands and the stages' outputs that decide the state it ends in:
-    the despiker's stretches (first and one-past-last frame), the mapped angles and parts
-    valid, the held angles and the frames with anyone there."""
+    the despiker's stretches (first and one-past-last frame) and the frames it checked (None:
+    no despiking), the mapped angles and parts valid, the held angles and the frames with
+    anyone there."""
 
     commands: Commands
     stretches: tuple[np.ndarray, np.ndarray]
+    despiked: np.ndarray | None
     mapped: np.ndarray
     valid: np.ndarray
     held: np.ndarray
@@ -310,17 +313,17 @@ PIECE_FRAMES = 8_000
 #: Frames a piece is run from before its first (all tracked): enough for every stage to
 #: reach the state the piece before ends in (the despiker's and smoother's windows are a
 #: handful of frames; an elbow's held yaw needs one bent frame).
-SEAM_FRAMES = 300
+LEAD_IN_FRAMES = 300
 
 
 def _seams(tracked: np.ndarray, threads: int = 1) -> list[int]:
     """Where pieces start: about every :data:`PIECE_FRAMES` frames (as many pieces as a
     multiple of ``threads``, so that the threads finish together), each at a frame with
-    :data:`SEAM_FRAMES` tracked frames before it (a piece runs on when there is none)."""
+    :data:`LEAD_IN_FRAMES` tracked frames before it (a piece runs on when there is none)."""
     n = len(tracked)
     missing = np.concatenate([[0], np.cumsum(~tracked)])
-    at = np.arange(SEAM_FRAMES, n - SEAM_FRAMES)
-    ok = at[missing[at] == missing[at - SEAM_FRAMES]]
+    at = np.arange(LEAD_IN_FRAMES, n - LEAD_IN_FRAMES)
+    ok = at[missing[at] == missing[at - LEAD_IN_FRAMES]]
     count = max(round(n / PIECE_FRAMES), 1)
     balanced = -(-count // threads) * threads
     if n / balanced >= PIECE_FRAMES / 2:   # never pieces so small that their lead-ins weigh
@@ -334,20 +337,23 @@ def _seams(tracked: np.ndarray, threads: int = 1) -> list[int]:
     return seams
 
 
-def _continues(first: _Trace, f: int, second: _Trace, g: int, p: int, despiker_k: int, smoother_k: int) -> bool:
-    """Whether ``second`` (a run from frame ``g`` on) is, at some frame after its first few
-    and up to ``p``, in the state that ``first`` (a run from frame ``f`` on, one run's
-    from before that frame) is in there: then its commands from that frame on, and so
-    from ``p`` on, are one run's.
+def _continues(first: _Trace, first_start: int, second: _Trace, second_start: int, seam: int,
+               despiker_k: int, smoother_k: int) -> bool:
+    """True when ``second`` (a run from frame ``second_start``) is, at some frame ``at`` up to
+    ``seam``, in the state that ``first`` (a run from frame ``first_start``, one whole run's
+    from before ``at``) is in there: then ``second``'s commands from ``at`` on, and so from
+    ``seam`` on, are one whole run's.
 
     Each stage's state is compared where it is decided: the despiker outside any stretch in
-    both (its window then holds the same raw samples), the elbows' held yaw and the parts'
-    held angles by the frame before, the smoother by its window of inputs, the limiter by
-    its last command. Tried from ``p`` back (a spike at one frame is passed at the next)."""
+    both, with the ``despiker_k`` frames before ``at`` despiked in both (its window then holds
+    the same raw samples), the elbows' held yaw and the parts' held angles by the frame before,
+    the smoother by its window of inputs, the limiter by its last command. Tried from
+    ``seam`` back (a spike at one frame is passed at the next)."""
     window = max(smoother_k - 1, 1)
-    for at in range(p, max(f, g) + max(despiker_k, smoother_k), -1):
-        a, b = at - f, at - g
+    for at in range(seam, max(first_start, second_start) + max(despiker_k, smoother_k), -1):
+        a, b = at - first_start, at - second_start
         if all(((trace.stretches[0] >= here) | (trace.stretches[1] < here)).all()
+               and (trace.despiked is None or trace.despiked[here - despiker_k:here].all())
                and trace.valid[here - 1].all() and trace.anyone[here - smoother_k:here].all()
                for trace, here in ((first, a), (second, b))) \
                 and np.array_equal(first.mapped[a - 1], second.mapped[b - 1], equal_nan=True) \
@@ -377,10 +383,10 @@ def map_to_jsonl(source, pipeline: GesturePipeline, write) -> int:
     if validity is None:
         validity = part_valid(pos, conf)
     arrays = (t, pos, quat, conf, oconf, validity)
-    threads = idle_processors()
-    seams = _seams(np.asarray(validity.all(-1)), threads)
+    idle = idle_processors()
+    seams = _seams(np.asarray(validity.all(-1)), idle)
     if len(seams) > 1:
-        _write_behind(write, _in_pieces(pipeline, arrays, seams, threads))
+        _write_behind(write, _in_pieces(pipeline, arrays, seams, idle))
         return len(t)
     commands = pipeline._run(*arrays).commands
     starts = list(range(0, len(t), MAP_BLOCK))
@@ -401,11 +407,11 @@ def _in_pieces(pipeline: GesturePipeline, arrays: tuple, seams: list[int], threa
     """The JSON lines of one run of ``pipeline`` over ``arrays`` (times, positions,
     quaternions, both confidences, part validity), made a piece at a time from each of
     ``seams`` (the first 0), side by side on the idle processors: each piece on a twin of
-    the pipeline, from :data:`SEAM_FRAMES` before its start. Every stage is causal, so the
+    the pipeline, from :data:`LEAD_IN_FRAMES` before its start. Every stage is causal, so the
     first piece is exactly the one run's; a later one is kept when :func:`_continues` shows
-    that its state matches the piece before's, else it is run again from further back,
-    then from the start (a few spikes or a straight arm across a seam: rare, and the
-    result is the same either way)."""
+    that its state matches the piece before's, else it is run again from further back, and
+    if that does not match either, everything left comes from one run from the start (a few
+    spikes or a straight arm across a seam: rare, and the result is the same either way)."""
     n = len(arrays[0])
     ends = seams[1:] + [n]
     ks = (pipeline.despiker.k, pipeline.smoother.k)
@@ -419,7 +425,7 @@ def _in_pieces(pipeline: GesturePipeline, arrays: tuple, seams: list[int], threa
         return trace
 
     def piece(i: int) -> tuple[int, _Trace, list[bytes]]:
-        start = max(seams[i] - SEAM_FRAMES, 0) if i else 0
+        start = max(seams[i] - LEAD_IN_FRAMES, 0) if i else 0
         trace = run(start, ends[i])
         return start, trace, [trace.commands.to_jsonl(lo, lo + MAP_BLOCK)
                               for lo in range(seams[i] - start, ends[i] - start, MAP_BLOCK)]
@@ -428,14 +434,18 @@ def _in_pieces(pipeline: GesturePipeline, arrays: tuple, seams: list[int], threa
     pieces = each_in_order(range(len(seams)), piece, threads)
     try:
         for i, (start, trace, blocks) in enumerate(pieces):
-            p = seams[i]
-            if before is not None and not _continues(before[1], before[0], trace, start, p, *ks):
-                start = max(p - 8 * SEAM_FRAMES, before[0])
+            seam = seams[i]
+            if before is not None and not _continues(before[1], before[0], trace, start, seam, *ks):
+                start = max(seam - 8 * LEAD_IN_FRAMES, before[0])
                 trace = run(start, ends[i])
-                if not _continues(before[1], before[0], trace, start, p, *ks):
-                    start, trace = 0, run(0, ends[i])
+                if not _continues(before[1], before[0], trace, start, seam, *ks):
+                    # No state to go on from: everything left comes from one run from the start.
+                    whole = run(0, n).commands
+                    for lo in range(seam, n, MAP_BLOCK):
+                        yield whole.to_jsonl(lo, lo + MAP_BLOCK)
+                    break
                 blocks = [trace.commands.to_jsonl(lo, lo + MAP_BLOCK)
-                          for lo in range(p - start, ends[i] - start, MAP_BLOCK)]
+                          for lo in range(seam - start, ends[i] - start, MAP_BLOCK)]
             yield from blocks
             before = (start, trace)
     finally:   # a reader gone (``narrob map ... | head``): the pieces not started are dropped

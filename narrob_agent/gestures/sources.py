@@ -710,10 +710,12 @@ _MAP_BYTES = 1 << 20
 
 
 def _file_bytes(path: Path) -> bytes | mmap.mmap:
-    """A regular file's bytes: a big one mapped read-only (the page cache's own pages: a read
-    would copy 75 MB into fresh memory, a page fault every 4 kB, a tenth of a second on a
-    virtual machine), a small one in one read of its size (fileio's bounded reader gathers
-    chunks and joins them: a second copy); a file that grew past its size is read that way."""
+    """A regular file's bytes: a big one mapped read-only as it is when opened (the page
+    cache's own pages: a read would copy 75 MB into fresh memory, a page fault every 4 kB, a
+    tenth of a second on a virtual machine; what is appended later is not read, and a file
+    another program cuts shorter meanwhile ends the process with a bus error), a small one in
+    one read of its size (fileio's bounded reader gathers chunks and joins them: a second
+    copy); a small file that grew past its size is read that way."""
     with open(path, "rb", buffering=0) as handle:
         size = os.fstat(handle.fileno()).st_size
         if _MAP_BYTES <= size <= fileio.limit("skeleton"):

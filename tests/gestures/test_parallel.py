@@ -149,7 +149,7 @@ def test_map_in_pieces_writes_what_one_run_writes(tmp_path, monkeypatch):
     for threads, piece, margin in ((1, 10_000, 300), (1, 150, 60), (2, 150, 60), (2, 150, 3)):
         monkeypatch.setattr(pipeline, "idle_processors", lambda threads=threads: threads)
         monkeypatch.setattr(pipeline, "PIECE_FRAMES", piece)
-        monkeypatch.setattr(pipeline, "SEAM_FRAMES", margin)
+        monkeypatch.setattr(pipeline, "LEAD_IN_FRAMES", margin)
         chunks: list[bytes] = []
         checks.clear()
         assert pipeline.map_to_jsonl(open_source(f"jsonl:{path}", keep_untracked=True), GesturePipeline(),
@@ -158,3 +158,45 @@ def test_map_in_pieces_writes_what_one_run_writes(tmp_path, monkeypatch):
         told.append((checks.count(True), checks.count(False)))
     assert outputs[0].count(b"\n") == len(t) and outputs[0] == outputs[1] == outputs[2] == outputs[3]
     assert told[0] == (0, 0) and told[1][0] >= 3 and told[3][1] >= 3    # the pieces were checked, some refused
+
+
+def test_a_piece_whose_despiker_saw_too_few_frames_is_not_kept():
+    """A lead-in where the head is lost (someone is there, but those frames are not despiked):
+    the later run's despiker has too few samples to reject the jump one run rejects."""
+    from narrob_agent.gestures import GesturePipeline, pipeline
+    from narrob_agent.gestures.demo import performer_arrays
+    from narrob_agent.gestures.skeleton import J, part_valid
+
+    t, pos, quat, conf, oconf = performer_arrays("wave", 8.0, seed=0, spike_rate=0.0, noise_m=0.0)
+    start, seam = 100, 112
+    hand = pos[start, J.RIGHT_HAND].copy()
+    pos[start - 4:start + 1, J.RIGHT_HAND] = hand
+    pos[start + 1:seam, J.RIGHT_HAND] = hand + [0.1, 0.0, 0.0]
+    pos[seam:, J.RIGHT_HAND] = hand + [0.257, 0.0, 0.0]
+    conf[start + 1:seam - 1, J.HEAD] = 0.0
+    arrays = (t, pos, quat, conf, oconf, part_valid(pos, conf))
+    whole = GesturePipeline()._run(*arrays).commands.angles_rad
+    first = GesturePipeline()._run(*(a[:seam] for a in arrays))
+    second = GesturePipeline()._run(*(a[start:] for a in arrays))
+    assert not np.array_equal(second.commands.angles_rad[seam - start:], whole[seam:])   # it differs...
+    assert not pipeline._continues(first, 0, second, start, seam, 5, 5)                   # ...so it is not kept
+
+
+def test_in_order_threads_work_only_a_little_ahead_of_a_slow_reader():
+    import threading
+    import time
+
+    started: list[int] = []
+    lock = threading.Lock()
+
+    def work(i: int) -> int:
+        with lock:
+            started.append(i)
+        return i
+
+    seen = []
+    for value in each_in_order(list(range(50)), work, 2):
+        time.sleep(0.002)      # the reader is slower than the work
+        with lock:
+            seen.append(len(started) - value)
+    assert max(seen) <= 5 and sorted(started) == list(range(50))

@@ -14,8 +14,11 @@ def run(*args):
 
 
 def test_commands_are_registered():
-    assert "robot" in main.commands and "demo" in main.commands
-    assert set(main.commands["robot"].commands) == {"show", "demo"}
+    import click
+
+    ctx = click.Context(main)
+    assert {"robot", "demo"} <= set(main.list_commands(ctx))
+    assert set(main.get_command(ctx, "robot").commands) == {"show", "demo"}
 
 
 def test_show_renders_a_pose_to_png(tmp_path):
