@@ -130,19 +130,21 @@ class _Group(click.Group):
     def list_commands(self, ctx: click.Context) -> list[str]:
         return sorted(set(COMMAND_MODULES) | set(self.commands))
 
+    def _add_module(self, module: str) -> None:
+        for command in importlib.import_module(f"{__name__}.{module}").COMMANDS:
+            self.add_command(command)
+
     def get_command(self, ctx: click.Context, name: str) -> click.Command | None:
         # A command's module is imported when it is asked for (see COMMAND_MODULES).
         if name not in self.commands and name in COMMAND_MODULES:
-            for command in importlib.import_module(f"{__name__}.{COMMAND_MODULES[name]}").COMMANDS:
-                self.add_command(command)
+            self._add_module(COMMAND_MODULES[name])
         return self.commands.get(name)
 
     def resolve_command(self, ctx: click.Context, args):
         if args and args[0] not in COMMAND_MODULES and not args[0].startswith("-"):
             # Not a command: with every command loaded, click's "Did you mean" looks among all.
             for module in sorted(set(COMMAND_MODULES.values())):
-                for command in importlib.import_module(f"{__name__}.{module}").COMMANDS:
-                    self.add_command(command)
+                self._add_module(module)
         name, command, rest = super().resolve_command(ctx, args)
         if name != "chat":  # the chat app draws with escapes on purpose
             _safe_streams()

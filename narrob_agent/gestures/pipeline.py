@@ -390,7 +390,7 @@ def map_to_jsonl(source, pipeline: GesturePipeline, write) -> int:
         return len(t)
     commands = pipeline._run(*arrays).commands
     starts = list(range(0, len(t), MAP_BLOCK))
-    threads = idle_processors() if len(starts) > 1 else 1
+    threads = idle if len(starts) > 1 else 1
     if threads == 1:
         for lo in starts:
             write(commands.to_jsonl(lo, lo + MAP_BLOCK))
@@ -416,19 +416,23 @@ def _in_pieces(pipeline: GesturePipeline, arrays: tuple, seams: list[int], threa
     ends = seams[1:] + [n]
     ks = (pipeline.despiker.k, pipeline.smoother.k)
 
-    limiters: dict[int, Limiter] = {}
+    last_limiter: list[Limiter] = []   # the state one run leaves: the run that reaches frame n
 
     def run(start: int, end: int) -> _Trace:
         twin = copy.deepcopy(pipeline)
         trace = twin._run(*(a[start:end] for a in arrays))
-        limiters[end] = twin.limiter   # the last piece's is the state one run leaves
+        if end == n:
+            last_limiter[:] = [twin.limiter]
         return trace
+
+    def lines(trace: _Trace, start: int, i: int) -> list[bytes]:
+        """Piece ``i``'s JSON lines from ``trace``, a run from frame ``start``."""
+        return [trace.commands.to_jsonl(lo, lo + MAP_BLOCK) for lo in range(seams[i] - start, ends[i] - start, MAP_BLOCK)]
 
     def piece(i: int) -> tuple[int, _Trace, list[bytes]]:
         start = max(seams[i] - LEAD_IN_FRAMES, 0) if i else 0
         trace = run(start, ends[i])
-        return start, trace, [trace.commands.to_jsonl(lo, lo + MAP_BLOCK)
-                              for lo in range(seams[i] - start, ends[i] - start, MAP_BLOCK)]
+        return start, trace, lines(trace, start, i)
 
     before: tuple[int, _Trace] | None = None
     pieces = each_in_order(range(len(seams)), piece, threads)
@@ -444,13 +448,12 @@ def _in_pieces(pipeline: GesturePipeline, arrays: tuple, seams: list[int], threa
                     for lo in range(seam, n, MAP_BLOCK):
                         yield whole.to_jsonl(lo, lo + MAP_BLOCK)
                     break
-                blocks = [trace.commands.to_jsonl(lo, lo + MAP_BLOCK)
-                          for lo in range(seam - start, ends[i] - start, MAP_BLOCK)]
+                blocks = lines(trace, start, i)
             yield from blocks
             before = (start, trace)
     finally:   # a reader gone (``narrob map ... | head``): the pieces not started are dropped
         pieces.close()
-    pipeline.limiter = limiters[n]
+    pipeline.limiter = last_limiter[0]
 
 
 def _write_behind(write, blocks) -> None:
